@@ -1,0 +1,93 @@
+"""The component seam: what the master needs to know of any co-simulation unit.
+
+A component has named scalar variables (ports), an FMI-like life cycle and nothing else the
+master asks about. FMUs loaded with fmpy and native Python models (e.g. the Exudyn body)
+implement the same interface, so the master never asks what is inside.
+
+Value references are the indices into :attr:`Component.variables`; the master resolves names
+to references once and then moves values through preallocated NumPy arrays.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Causality = Literal["input", "output", "parameter", "local", "independent", "calculatedParameter"]
+VariableType = Literal["Real", "Integer", "Boolean", "String"]
+
+
+class ComponentError(RuntimeError):
+    """A component failed (FMI status error/fatal, NaN output, solver failure)."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of a component.
+
+    ``unit`` is the FMI unit string (``"N.m"``, ``"rad/s"``, ``""`` for dimensionless).
+    """
+
+    name: str
+    causality: Causality
+    type: VariableType = "Real"
+    unit: str = ""
+    start: float | int | bool | None = None
+    description: str = ""
+    variability: str = "continuous"
+
+
+class Component(ABC):
+    """A co-simulation unit with the FMI 2.0 CS life cycle, reduced to what a master needs.
+
+    Call order: ``setup`` once, then any number of ``set_real``/``do_step``/``get_real``,
+    then ``terminate``. All times are in seconds.
+    """
+
+    #: Human-readable kind shown by ``cosim info`` (e.g. "FMI 2.0 CS FMU", "native Python").
+    kind: str = "component"
+    #: Notes for users (e.g. "loads only in a Python host with exudyn").
+    notes: str = ""
+
+    @property
+    @abstractmethod
+    def variables(self) -> Sequence[Variable]:
+        """All variables; a variable's index is its value reference for get/set."""
+
+    def reference(self, name: str) -> int:
+        """Value reference of the variable called ``name`` (KeyError if absent)."""
+        index = getattr(self, "_index_by_name", None)
+        if index is None:
+            index = {v.name: i for i, v in enumerate(self.variables)}
+            self._index_by_name = index
+        return index[name]
+
+    @abstractmethod
+    def setup(self, start_time: float, parameters: Mapping[str, float | int | bool]) -> None:
+        """Instantiate, apply parameters and start values, and leave initialisation mode.
+
+        After ``setup`` the outputs are valid for ``start_time``.
+        """
+
+    @abstractmethod
+    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
+        """Set input variables; ``references`` (n,) int, ``values`` (n,) float."""
+
+    @abstractmethod
+    def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
+        """Read variables into ``out`` (n,) float, in place (no allocation in the hot loop)."""
+
+    @abstractmethod
+    def do_step(self, time: float, step: float) -> None:
+        """Advance from ``time`` by ``step`` seconds; raise :class:`ComponentError` on failure."""
+
+    def terminate(self) -> None:
+        """Release resources. Safe to call more than once."""
+
+    def fingerprint(self) -> str:
+        """A stable hash of what defines this component (FMU file hash, model version)."""
+        return ""

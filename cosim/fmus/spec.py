@@ -1,0 +1,69 @@
+"""Declarative description of a sampled CasADi FMU: what the builder turns into an ``.fmu``.
+
+The model is a discrete-time step evaluated every ``sample_period_s`` inside ``fmi2DoStep``::
+
+    step(x_k, u_k, p, t_k, w_k) -> (x_{k+1}, y_k)
+
+with state ``x``, inputs ``u``, parameters ``p``, sample time ``t_k`` and, when
+``noise_size > 0``, a vector ``w_k`` of independent standard-normal samples drawn by the
+FMU's own seeded generator (parameter ``seed``). Outputs are held (zero-order hold) between
+samples. An optional ``initial_state(p, u_0) -> x_0`` computes the state at initialisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi
+
+
+@dataclass(frozen=True)
+class Port:
+    """One scalar FMU variable: ``name``, SI ``unit`` (FMI unit string), ``start`` value."""
+
+    name: str
+    unit: str = ""
+    start: float = 0.0
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """Everything the builder needs; the build is cached by a hash of all of it.
+
+    Attributes
+    ----------
+    model_name : str
+        FMI ``modelName`` and ``modelIdentifier`` (a C identifier).
+    step : casadi.Function
+        ``(x, u, p, t, w) -> (x_next, y)``; ``w`` may be omitted when ``noise_size == 0``.
+        Input/output sizes must match ``states``, ``inputs``, ``parameters``, ``outputs``.
+    inputs, outputs, parameters : tuple of Port
+        Scalar ports in the order of the CasADi vectors ``u``, ``y`` and ``p``.
+    states : tuple of Port
+        The discrete state ``x`` (exposed as local variables; ``start`` is ``x_0`` when
+        ``initial_state`` is None).
+    sample_period_s : float
+        Default of the tunable-at-initialisation parameter ``sample_period_s``.
+    initial_state : casadi.Function or None
+        ``(p, u) -> x_0``, evaluated at ``fmi2ExitInitializationMode``.
+    noise_size : int
+        Length of ``w``; adds the Integer parameter ``seed``.
+    static_libraries : tuple of str
+        Libraries shipped with the casadi wheel to link (e.g. ``"daqpstat"``).
+    description : str
+        FMI ``description``.
+    """
+
+    model_name: str
+    step: casadi.Function
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    parameters: tuple[Port, ...] = ()
+    states: tuple[Port, ...] = ()
+    sample_period_s: float = 1e-3
+    initial_state: casadi.Function | None = None
+    noise_size: int = 0
+    static_libraries: tuple[str, ...] = ()
+    description: str = ""
+    extra: dict = field(default_factory=dict, compare=False, hash=False)
