@@ -1,0 +1,278 @@
+"""Concrete components: FMI 2.0 CS FMUs through fmpy, and native Python components.
+
+:class:`FmuComponent` loads any FMI 2.0 Co-Simulation FMU with fmpy and calls its C functions
+through preallocated ctypes buffers (fmpy's list-converting ``setReal``/``getReal`` cost a few
+µs a call; a raw call with reused buffers costs a fraction of that).
+
+Scenario sources are resolved here: ``fmu: path.fmu`` (relative to the scenario file),
+``fmu: builtin:NAME`` (an entry point of group ``cosim.fmus`` that builds the FMU, cached) and
+``native: NAME`` (an entry point of group ``cosim.native``) or ``native: module:Class``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import importlib
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .component import Component, ComponentError, Variable
+
+_STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+
+
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        for chunk in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+class FmuComponent(Component):
+    """An FMI 2.0 Co-Simulation FMU, instantiated with fmpy.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.fmu`` archive.
+    instance_name : str
+        Name used in FMI calls and messages.
+    """
+
+    kind = "FMI 2.0 CS FMU"
+
+    def __init__(self, path: str | Path, instance_name: str):
+        from fmpy import read_model_description
+
+        self.path = Path(path)
+        self.instance_name = instance_name
+        self.description = read_model_description(str(self.path), validate=False)
+        if self.description.fmiVersion != "2.0":
+            raise ComponentError(f"{self.path}: FMI {self.description.fmiVersion} is not supported (FMI 2.0 CS only)")
+        if self.description.coSimulation is None:
+            raise ComponentError(f"{self.path}: not a Co-Simulation FMU")
+        self._fmi_vars = list(self.description.modelVariables)
+        self._variables = [
+            Variable(
+                name=v.name,
+                causality=v.causality,
+                type=v.type,
+                unit=(v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""),
+                start=_start(v),
+                description=v.description or "",
+                variability=v.variability or "continuous",
+            )
+            for v in self._fmi_vars
+        ]
+        self._vr = np.array([v.valueReference for v in self._fmi_vars], dtype=np.uint32)
+        self._slave = None
+        self._unzipped: str | None = None
+        self._buffers: dict[tuple[int, int], tuple] = {}
+        self._log: list[str] = []
+        notes = self.description.coSimulation
+        self.notes = "" if notes.canHandleVariableCommunicationStepSize else "fixed communication step only"
+
+    @property
+    def variables(self) -> Sequence[Variable]:
+        return self._variables
+
+    def fingerprint(self) -> str:
+        return file_sha256(self.path)
+
+    # -- life cycle ---------------------------------------------------------------------------
+
+    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+        from fmpy import extract
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy import calloc, free
+
+        self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="cosim-fmu-"))
+        cs = self.description.coSimulation
+        self._slave = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self._unzipped,
+            modelIdentifier=cs.modelIdentifier,
+            instanceName=self.instance_name,
+        )
+
+        def logger(_env, _name, status, category, message):
+            text = (message or b"").decode("utf-8", "replace").strip()
+            self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+            del self._log[:-20]
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except Exception:  # noqa: BLE001 - unformatted messages are still better than none
+            pass
+        slave = self._slave
+        try:
+            slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+        except Exception as exc:
+            raise ComponentError(f"{self.instance_name}: fmi2Instantiate failed{self._last_log()}") from exc
+        self._raw = {
+            name: slave._functions[name]
+            for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+        }
+        self._component = slave.component
+        self._call(lambda: slave.setupExperiment(startTime=start_time), "fmi2SetupExperiment", start_time)
+        self._call(slave.enterInitializationMode, "fmi2EnterInitializationMode", start_time)
+        for name, value in parameters.items():
+            self._set_any(name, value, start_time)
+        self._call(slave.exitInitializationMode, "fmi2ExitInitializationMode", start_time)
+
+    def _set_any(self, name: str, value: Any, time: float) -> None:
+        index = self.reference(name)
+        var = self._fmi_vars[index]
+        vr = [var.valueReference]
+        setter = {
+            "Real": lambda: self._slave.setReal(vr, [float(value)]),
+            "Integer": lambda: self._slave.setInteger(vr, [int(value)]),
+            "Enumeration": lambda: self._slave.setInteger(vr, [int(value)]),
+            "Boolean": lambda: self._slave.setBoolean(vr, [bool(value)]),
+            "String": lambda: self._slave.setString(vr, [str(value)]),
+        }[var.type]
+        self._call(setter, f"setting {name}={value!r}", time)
+
+    def _call(self, function, what: str, time: float) -> None:
+        try:
+            status = function()
+        except Exception as exc:  # fmpy raises FMICallException on error status
+            raise ComponentError(
+                f"component '{self.instance_name}': {what} failed at t={time:g} s"
+                f" ({getattr(exc, 'status', exc)}){self._last_log()}"
+            ) from None
+        if isinstance(status, int) and status > 1:
+            raise ComponentError(
+                f"component '{self.instance_name}': {what} returned {_STATUS.get(status, status)}"
+                f" at t={time:g} s{self._last_log()}"
+            )
+
+    def _last_log(self) -> str:
+        return f": {self._log[-1]}" if self._log else ""
+
+    def _pointers(self, references: np.ndarray, values: np.ndarray) -> tuple:
+        key = (references.ctypes.data, values.ctypes.data, len(references))
+        cached = self._buffers.get(key)
+        if cached is None:
+            vr = np.ascontiguousarray(self._vr[references])
+            cached = (
+                vr,
+                vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)),
+                values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                len(references),
+                references,
+                values,
+            )
+            self._buffers[key] = cached
+        return cached
+
+    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
+        _, vr, val, n, _, _ = self._pointers(references, values)
+        status = self._raw["fmi2SetReal"](self._component, vr, n, val)
+        if status > 1:
+            raise ComponentError(
+                f"component '{self.instance_name}': fmi2SetReal returned {_STATUS.get(status, status)}{self._last_log()}"
+            )
+
+    def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
+        _, vr, val, n, _, _ = self._pointers(references, out)
+        status = self._raw["fmi2GetReal"](self._component, vr, n, val)
+        if status > 1:
+            raise ComponentError(
+                f"component '{self.instance_name}': fmi2GetReal returned {_STATUS.get(status, status)}{self._last_log()}"
+            )
+
+    def do_step(self, time: float, step: float) -> None:
+        status = self._raw["fmi2DoStep"](self._component, time, step, 1)
+        if status > 1:
+            raise ComponentError(
+                f"component '{self.instance_name}': fmi2DoStep returned {_STATUS.get(status, status)}"
+                f" at t={time:.9g} s{self._last_log()}"
+            )
+
+    def terminate(self) -> None:
+        slave, self._slave = self._slave, None
+        if slave is not None:
+            try:
+                slave.terminate()
+            except Exception:  # noqa: BLE001 - a failed FMU may refuse; free it anyway
+                pass
+            try:
+                slave.freeInstance()
+            except Exception:  # noqa: BLE001
+                pass
+        if self._unzipped:
+            shutil.rmtree(self._unzipped, ignore_errors=True)
+            self._unzipped = None
+        self._buffers.clear()
+
+
+def _start(variable) -> Any:
+    start = variable.start
+    if start is None:
+        return None
+    if variable.type == "Real":
+        return float(start)
+    if variable.type in ("Integer", "Enumeration"):
+        return int(start)
+    if variable.type == "Boolean":
+        return start in (True, "true", "1", 1)
+    return start
+
+
+# -- resolving scenario sources --------------------------------------------------------------
+
+
+def _entry_point(group: str, name: str):
+    for ep in entry_points(group=group):
+        if ep.name == name:
+            return ep
+    return None
+
+
+def available(group: str) -> list[str]:
+    """Names registered in the entry-point ``group`` (``cosim.fmus`` or ``cosim.native``)."""
+    return sorted({ep.name for ep in entry_points(group=group)})
+
+
+def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Path | None = None) -> Path:
+    """Build (or fetch from the cache) the project FMU registered as ``name``."""
+    ep = _entry_point("cosim.fmus", name)
+    if ep is None:
+        raise KeyError(name)
+    from .fmus import default_fmu_dir
+
+    build = ep.load()
+    return Path(build(out_dir or default_fmu_dir(), **dict(options or {})))
+
+
+def native_class(reference: str) -> type[Component]:
+    """The class named by an entry point of ``cosim.native`` or by ``module:Class``."""
+    ep = _entry_point("cosim.native", reference)
+    if ep is not None:
+        return ep.load()
+    if ":" not in reference:
+        raise KeyError(reference)
+    module, _, attribute = reference.partition(":")
+    return getattr(importlib.import_module(module), attribute)

@@ -1,0 +1,28 @@
+"""Errors meant for people: one line naming the file, the key and what was expected."""
+
+from __future__ import annotations
+
+
+class CosimError(Exception):
+    """Base of the errors the CLI reports as one line with a non-zero exit code."""
+
+    exit_code = 1
+
+
+class ScenarioError(CosimError):
+    """A scenario (or sweep) file is not valid: ``file: key.path: what is wrong (allowed)``."""
+
+    exit_code = 2
+
+    def __init__(self, source: str, key: str, message: str):
+        self.source = source
+        self.key = key
+        self.message = message
+        where = f"{source}: {key}: " if key else f"{source}: "
+        super().__init__(where + message)
+
+
+class RunError(CosimError):
+    """A run failed while stepping (component error, NaN output, timeout)."""
+
+    exit_code = 1

@@ -1,0 +1,100 @@
+"""Recording: signals sampled into a preallocated table, and atomic result folders.
+
+A run's folder holds ``results.parquet`` (one column per ``component.variable`` plus
+``time``), ``run.json`` (resolved scenario, seed, versions, FMU hashes, status) and whatever
+summary the scenario's metrics hook writes. It is written into a temporary sibling folder and
+renamed into place, so a folder that exists is complete; a failed run leaves only a
+``run.json`` whose ``status`` is ``"failed"`` with the reason.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Callable
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+
+class Recorder:
+    """Collects rows of ``len(columns)`` floats at known steps into one array.
+
+    Parameters
+    ----------
+    columns : list of str
+        Column names, without ``time``.
+    rows : int
+        Number of rows that will be recorded.
+    """
+
+    def __init__(self, columns: list[str], rows: int):
+        self.columns = columns
+        self._data = np.empty((rows, len(columns) + 1))
+        self._count = 0
+
+    def record(self, time: float, values: np.ndarray) -> None:
+        """Store one row: ``values`` (len(columns),) at ``time`` s."""
+        row = self._data[self._count]
+        row[0] = time
+        row[1:] = values
+        self._count += 1
+
+    def frame(self) -> pd.DataFrame:
+        """The recorded rows as a DataFrame with a ``time`` column first."""
+        return pd.DataFrame(self._data[: self._count], columns=["time", *self.columns])
+
+
+PACKAGES = ("sts-cosim", "fmpy", "casadi", "exudyn", "numpy", "scipy", "control", "pydantic", "pyarrow")
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of the packages a result depends on (absent ones omitted)."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return found
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n")
+
+
+def write_result_folder(out_dir: Path, fill: Callable[[Path], None]) -> Path:
+    """Create ``out_dir`` atomically: ``fill(tmp)`` writes the files, then ``tmp`` is renamed.
+
+    An existing ``out_dir`` is replaced only once the new one is complete.
+    """
+    out_dir = Path(out_dir).resolve()
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        fill(tmp)
+        if out_dir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
+            os.replace(out_dir, old / "x")
+            os.replace(tmp, out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir

@@ -1,0 +1,148 @@
+"""Running one scenario end to end: load, assemble, step, record, post-process."""
+
+from __future__ import annotations
+
+import importlib
+import platform
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .errors import RunError, ScenarioError
+from .master import Master
+from .recorder import package_versions, write_json, write_result_folder
+from .scenario import Scenario, load_scenario
+from .system import assemble, feedback_loops
+
+
+@dataclass
+class Result:
+    """What a run produced.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        Recorded signals, one column per ``component.variable`` plus ``time`` (s).
+    info : dict
+        The content of ``run.json``.
+    summary : dict
+        What the scenario's post-processing returned (empty without one).
+    folder : Path or None
+        The result folder, when the run was written to disk.
+    """
+
+    frame: pd.DataFrame
+    info: dict
+    summary: dict = field(default_factory=dict)
+    folder: Path | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.info.get("status") == "complete"
+
+
+def _machine() -> dict[str, Any]:
+    import os
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform()}
+
+
+def run_scenario(
+    scenario: Scenario,
+    base_dir: Path,
+    source: str,
+    out: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    profile: bool = False,
+) -> Result:
+    """Run a validated scenario; write ``out`` (atomically) when given.
+
+    Raises :class:`ScenarioError` for problems found before stepping and :class:`RunError`
+    when the run fails (after writing a ``run.json`` marked failed, if ``out`` is given).
+    """
+    started = time.time()
+    system = assemble(scenario, base_dir, source)
+    info: dict[str, Any] = {
+        "status": "running",
+        "source": str(source),
+        "scenario": scenario.model_dump(mode="json", by_alias=True),
+        "seed": scenario.seed,
+        "components": {
+            name: {"kind": comp.kind, "fingerprint": comp.fingerprint(), "period_s": scenario.period_of(name),
+                   **({"fmu": str(system.fmu_paths[name])} if name in system.fmu_paths else {})}
+            for name, comp in system.components.items()
+        },
+        "links": {
+            link.name: {"pairs": len(link.source_vars), "latency_s": link.timing.delay_steps * scenario.step_s,
+                        "jitter_s": link.timing.jitter_steps * scenario.step_s}
+            for link in system.links
+        },
+        "versions": package_versions(),
+        "machine": _machine(),
+        "started": started,
+    }
+    master = Master(system, profile=profile)
+    try:
+        frame, stats = master.run(progress)
+    except RunError as exc:
+        info.update(status="failed", error=str(exc), wall_s=time.time() - started)
+        if out is not None:
+            write_result_folder(out, lambda tmp: write_json(tmp / "run.json", info))
+        raise
+    finally:
+        system.close()
+    info.update(
+        status="complete",
+        wall_s=time.time() - started,
+        setup_s=stats.setup_s,
+        stepping_s=stats.stepping_s,
+        real_time_factor=scenario.duration_s / stats.stepping_s if stats.stepping_s > 0 else None,
+        loops=[{"path": list(loop.path), "delay_s": loop.total_s} for loop in feedback_loops(system)],
+    )
+    if profile:
+        info["component_s"] = stats.component_s
+    result = Result(frame=frame, info=info)
+    if out is None and scenario.postprocess is None:
+        return result
+
+    def fill(folder: Path) -> None:
+        frame.to_parquet(folder / "results.parquet", index=False)
+        if scenario.postprocess:
+            result.summary = _postprocess(scenario.postprocess, result, folder, source)
+            write_json(folder / "summary.json", result.summary)
+        write_json(folder / "run.json", info)
+
+    if out is not None:
+        result.folder = write_result_folder(out, fill)
+    return result
+
+
+def _postprocess(reference: str, result: Result, folder: Path, source: str) -> dict:
+    module, _, name = reference.partition(":")
+    try:
+        function = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ScenarioError(source, "postprocess", f"cannot load '{reference}': {exc}") from None
+    try:
+        return dict(function(result, folder) or {})
+    except Exception as exc:  # noqa: BLE001 - report where post-processing broke, as one line
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        raise RunError(f"post-processing '{reference}' failed: {exc} ({Path(where.filename).name}:{where.lineno})") from None
+
+
+def run(path: str | Path, out: str | Path | None = None, overrides: dict[str, Any] | None = None,
+        progress: Callable[[int, int], None] | None = None) -> Result:
+    """Load the scenario at ``path`` (with ``--set``-style ``overrides``) and run it."""
+    scenario, base_dir = load_scenario(path, overrides)
+    return run_scenario(scenario, base_dir, str(path), Path(out) if out is not None else None, progress)

@@ -1,0 +1,280 @@
+"""YAML scenarios: schema, loading, ``--set`` overrides and one-line errors.
+
+The schema (pydantic) checks the shape and types of a scenario; what needs the components
+themselves (variables exist, causality, units) is checked when the system is assembled
+(:mod:`cosim.system`). Every error is one line: ``file: key.path: what is wrong (allowed)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .errors import ScenarioError
+
+Number = float | int | bool
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+class ComponentSpec(_Strict):
+    """One component: exactly one of ``fmu`` (a path, or ``builtin:NAME``) and ``native``."""
+
+    fmu: str | None = Field(None, description="FMU path (relative to the scenario file) or builtin:NAME")
+    native: str | None = Field(None, description="native component: entry-point name or module:Class")
+    options: dict[str, Any] = Field(default_factory=dict, description="build options / constructor arguments")
+    parameters: dict[str, Number] = Field(default_factory=dict, description="FMI parameters set before initialisation")
+    inputs: dict[str, float] = Field(default_factory=dict, description="constant values of unconnected inputs")
+    period_s: float | None = Field(None, gt=0, description="communication period; default: step_s")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> ComponentSpec:
+        if (self.fmu is None) == (self.native is None):
+            raise ValueError("give exactly one of 'fmu' or 'native'")
+        return self
+
+
+class LinkSpec(_Strict):
+    """A connection from outputs to inputs, with its impairments.
+
+    ``from``/``to`` are ``component.variable``, a pattern with one ``*``
+    (``body.q_*`` → ``ctrl.q_*``), or equal-length lists of names.
+    Impairments are applied in the order noise → saturation → quantisation → delivery
+    (latency, jitter, loss).
+    """
+
+    source: str | list[str] = Field(alias="from")
+    target: str | list[str] = Field(alias="to")
+    latency_s: float = Field(0.0, ge=0, description="transport delay, rounded to a multiple of step_s")
+    jitter_s: float = Field(0.0, ge=0, description="extra delay per sample, uniform in [0, jitter_s]")
+    loss_probability: float = Field(0.0, ge=0, lt=1, description="probability that a sample is lost (hold last)")
+    noise_std: float = Field(0.0, ge=0, description="additive Gaussian noise, in the signal's unit")
+    quantization: float = Field(0.0, ge=0, description="quantisation step (0: none)")
+    saturation: tuple[float, float] | None = Field(None, description="[min, max] clamp")
+
+    @field_validator("saturation")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float] | None) -> tuple[float, float] | None:
+        if value is not None and not value[0] < value[1]:
+            raise ValueError("needs min < max")
+        return value
+
+
+class RecordSpec(_Strict):
+    """What to record: ``signals`` are ``component.variable`` patterns (``*`` wildcards)."""
+
+    period_s: float | None = Field(None, gt=0, description="record period; default: step_s")
+    signals: list[str] = Field(default_factory=lambda: ["*.*"])
+
+
+class Scenario(_Strict):
+    """A co-simulation run: components, links, stepping and recording."""
+
+    name: str = ""
+    description: str = ""
+    step_s: float = Field(gt=0, description="base communication step h")
+    duration_s: float = Field(gt=0)
+    start_s: float = 0.0
+    seed: int = Field(0, ge=0)
+    algorithm: Literal["jacobi", "gauss-seidel"] = "jacobi"
+    order: list[str] | None = Field(None, description="Gauss–Seidel order; default: derived from the links")
+    components: dict[str, ComponentSpec] = Field(min_length=1)
+    links: dict[str, LinkSpec] = Field(default_factory=dict)
+    record: RecordSpec = Field(default_factory=RecordSpec)
+    postprocess: str | None = Field(
+        None, description="module:function(result, folder) -> summary dict, run after a successful run"
+    )
+
+    @field_validator("components", "links")
+    @classmethod
+    def _identifiers(cls, value: dict) -> dict:
+        for name in value:
+            if not str(name).isidentifier():
+                raise ValueError(f"name '{name}' is not an identifier (letters, digits, _)")
+        return value
+
+    @model_validator(mode="after")
+    def _periods_and_order(self) -> Scenario:
+        for name, comp in self.components.items():
+            if comp.period_s is not None and not is_multiple(comp.period_s, self.step_s):
+                raise _KeyedError(
+                    ("components", name, "period_s"),
+                    f"{comp.period_s} s is not an integer multiple of step_s={self.step_s} s",
+                )
+        if self.record.period_s is not None and not is_multiple(self.record.period_s, self.step_s):
+            raise _KeyedError(
+                ("record", "period_s"),
+                f"{self.record.period_s} s is not an integer multiple of step_s={self.step_s} s",
+            )
+        if self.order is not None:
+            names = list(self.components)
+            if sorted(self.order) != sorted(names):
+                raise _KeyedError(("order",), f"must list each component once (components: {', '.join(names)})")
+        return self
+
+    def period_of(self, component: str) -> float:
+        """Communication period of ``component`` in seconds."""
+        period = self.components[component].period_s
+        return self.step_s if period is None else period
+
+
+class _KeyedError(ValueError):
+    """A model-level error that knows its key path (pydantic would report it at the root)."""
+
+    def __init__(self, loc: tuple, message: str):
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+
+
+def is_multiple(value: float, step: float, rel: float = 1e-9) -> bool:
+    """True if ``value`` is a positive integer multiple of ``step`` (to ``rel``)."""
+    ratio = value / step
+    return round(ratio) >= 1 and math.isclose(ratio, round(ratio), rel_tol=rel, abs_tol=rel)
+
+
+def format_key(loc: tuple) -> str:
+    """``('links', 'fb', 'from')`` → ``links.fb.from``; list indices as ``[i]``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+_ALIASES = {"source": "from", "target": "to"}
+
+
+def _friendly(error: dict) -> tuple[str, str]:
+    loc = tuple(_ALIASES.get(p, p) if isinstance(p, str) else p for p in error["loc"])
+    # pydantic appends the union member tried ('str', 'list[str]', 'function-after[...]'): drop it
+    loc = tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p in {"str", "list", "float", "int", "bool"})))
+    kind = error["type"]
+    got = error.get("input")
+    if kind == "extra_forbidden":
+        allowed = _allowed_keys(loc[:-1])
+        message = "unknown key" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
+    elif kind == "missing":
+        message = "missing required key"
+    else:
+        message = error["msg"].removeprefix("Value error, ")
+        if got is not None and not isinstance(got, dict | list):
+            message += f" (got {got!r})"
+    return format_key(loc), message
+
+
+def _allowed_keys(parent: tuple) -> list[str]:
+    """Keys allowed in the mapping at ``parent`` (walking models and dict values)."""
+    node: Any = Scenario
+    for part in parent:
+        if isinstance(node, type) and issubclass(node, BaseModel):
+            field = node.model_fields.get(part) or next(
+                (f for f in node.model_fields.values() if f.alias == part), None
+            )
+            if field is None:
+                return []
+            node = _unwrap(field.annotation)
+        elif isinstance(node, tuple):  # dict value type: this part is a free-form key
+            node = node[0]
+        else:
+            return []
+    if isinstance(node, type) and issubclass(node, BaseModel):
+        return [f.alias or name for name, f in node.model_fields.items()]
+    return []
+
+
+def _unwrap(annotation: Any) -> Any:
+    """A model class, ``(value_type,)`` for ``dict[str, value_type]``, or None."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    origin = getattr(annotation, "__origin__", None)
+    args = getattr(annotation, "__args__", ())
+    if origin is dict and len(args) == 2:
+        return (_unwrap(args[1]),)
+    for arg in args:
+        found = _unwrap(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: YAML scalar or list (``0.01``, ``true``, ``[1, 2]``)."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def apply_overrides(raw: dict, overrides: dict[str, Any], source: str) -> dict:
+    """Return a copy of ``raw`` with ``{"a.b.c": value}`` assignments applied."""
+    data = copy.deepcopy(raw)
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            child = node.get(part) if isinstance(node, dict) else None
+            if child is None:
+                if not isinstance(node, dict):
+                    raise ScenarioError(source, ".".join(parts[: i + 1]), "cannot set a key inside a value")
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise ScenarioError(source, ".".join(parts[: i + 1]), f"is a value, not a mapping (setting '{key}')")
+            node = child
+        node[parts[-1]] = value
+    return data
+
+
+def load_raw(path: str | Path) -> dict:
+    """Read a YAML mapping, turning I/O and syntax problems into one-line errors."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(source, "", "file not found") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise ScenarioError(source, "", f"cannot read the file ({exc.__class__.__name__})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid syntax"
+        raise ScenarioError(source, "", f"not valid YAML: {where}{problem}") from None
+    if data is None:
+        raise ScenarioError(source, "", "the file is empty (expected a mapping of scenario keys)")
+    if not isinstance(data, dict):
+        raise ScenarioError(source, "", f"expected a mapping of scenario keys, got a {type(data).__name__}")
+    return data
+
+
+def validate(data: dict, source: str) -> Scenario:
+    """Validate a raw mapping against the schema; the first problem becomes a ScenarioError."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        ctx_error = (first.get("ctx") or {}).get("error")
+        if isinstance(ctx_error, _KeyedError):
+            raise ScenarioError(source, format_key(ctx_error.loc), ctx_error.message) from None
+        key, message = _friendly(first)
+        raise ScenarioError(source, key, message) from None
+
+
+def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> tuple[Scenario, Path]:
+    """Load, override and validate a scenario file; returns it with its folder."""
+    path = Path(path)
+    raw = load_raw(path)
+    if overrides:
+        raw = apply_overrides(raw, overrides, str(path))
+    return validate(raw, str(path)), path.resolve().parent
