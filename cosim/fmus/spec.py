@@ -53,6 +53,13 @@ class FmuSpec:
         Libraries shipped with the casadi wheel to link (e.g. ``"daqpstat"``).
     description : str
         FMI ``description``.
+    extra : dict
+        Free-form options, not part of equality. The builder reads ``extra["seed"]``
+        (int, default 0) as the start value of the ``seed`` parameter.
+    sample_period_fixed : bool
+        True when ``step`` was discretised for ``sample_period_s`` (e.g. ``x + Ts*u``):
+        the FMU then rejects any other value of the ``sample_period_s`` parameter at
+        initialisation instead of silently running wrong dynamics.
     """
 
     model_name: str
@@ -67,3 +74,4 @@ class FmuSpec:
     static_libraries: tuple[str, ...] = ()
     description: str = ""
     extra: dict = field(default_factory=dict, compare=False, hash=False)
+    sample_period_fixed: bool = False

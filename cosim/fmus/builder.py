@@ -1,0 +1,210 @@
+"""Turn an :class:`~cosim.fmus.spec.FmuSpec` into a standalone FMI 2.0 Co-Simulation FMU.
+
+Pipeline: CasADi C code generation of the step (and initial-state) function, a generated
+per-model header, the generic wrapper ``fmi2_wrapper.c`` and ``modelDescription.xml``; then
+one ``gcc`` call and a zip. The result needs neither CasADi nor Python at run time.
+
+Builds are cached: the file name carries a hash of every input of the build (generated C,
+wrapper, model description, compiler and flags, linked libraries), and the GUID is derived
+from the same hash. A second build of an unchanged spec returns the existing file without
+compiling.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from functools import lru_cache
+from pathlib import Path
+
+import casadi
+
+from .codegen import CASADI_SOURCE_NAME, generate_casadi_sources, model_header
+from .layout import make_layout
+from .model_description import model_description_xml
+from .spec import FmuSpec
+
+WRAPPER_TEMPLATE = Path(__file__).with_name("fmi2_wrapper.c")
+COMPILER = os.environ.get("STS_COSIM_CC", "gcc")
+COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=gnu11")
+# Only the FMI functions leave the shared object; everything else, including symbols of the
+# linked static libraries, stays local so that several FMUs can live in one process.
+EXPORTS_MAP = "{\n  global: fmi2*;\n  local: *;\n};\n"
+LINK_FLAGS = ("-Wl,--version-script=exports.map", "-Wl,--exclude-libs,ALL")
+SYSTEM_LIBRARIES = ("-lm", "-lpthread")
+_GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+_compilations = 0
+
+
+def default_fmu_dir() -> Path:
+    """Directory for built FMUs: ``$STS_COSIM_FMU_DIR`` or ``~/.cache/sts-cosim/fmus``."""
+    configured = os.environ.get("STS_COSIM_FMU_DIR")
+    if configured:
+        return Path(configured).expanduser()
+    return Path.home() / ".cache" / "sts-cosim" / "fmus"
+
+
+def compilation_count() -> int:
+    """How many times this process has invoked the C compiler (for cache tests)."""
+    return _compilations
+
+
+def casadi_dir() -> Path:
+    """Directory of the installed casadi package (static libraries and ``include/``)."""
+    return Path(casadi.__file__).parent
+
+
+def _static_library_paths(spec: FmuSpec) -> list[Path]:
+    paths = []
+    for name in spec.static_libraries:
+        path = casadi_dir() / f"lib{name}.a"
+        if not path.is_file():
+            available = sorted(p.name[3:-2] for p in casadi_dir().glob("lib*.a"))
+            raise ValueError(
+                f"{spec.model_name}: static library {name!r} not found at {path}; the casadi "
+                f"wheel ships {', '.join(available) or 'none'}"
+            )
+        paths.append(path)
+    return paths
+
+
+@lru_cache(maxsize=1)
+def _compiler_version() -> str:
+    try:
+        result = subprocess.run([COMPILER, "--version"], capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError) as error:
+        raise RuntimeError(f"C compiler {COMPILER!r} is not usable: {error}") from error
+    return result.stdout.splitlines()[0] if result.stdout else COMPILER
+
+
+def _fmpy_include_dir() -> Path:
+    import fmpy
+
+    path = Path(fmpy.__file__).parent / "c-code"
+    if not (path / "fmi2Functions.h").is_file():
+        raise RuntimeError(f"FMI 2.0 headers not found in {path}")
+    return path
+
+
+def _digest(parts: list[tuple[str, bytes]]) -> str:
+    h = hashlib.sha256()
+    for label, content in parts:
+        h.update(label.encode() + b"\0" + len(content).to_bytes(8, "little") + content)
+    return h.hexdigest()
+
+
+def _point_latest(out_dir: Path, model_name: str, target: Path) -> None:
+    """Make ``out_dir/<model_name>.fmu`` refer to ``target``, atomically."""
+    stable = out_dir / f"{model_name}.fmu"
+    tmp = out_dir / f".{model_name}.fmu.{os.getpid()}.tmp"
+    if tmp.is_symlink() or tmp.exists():
+        tmp.unlink()
+    try:
+        os.symlink(target.name, tmp)
+    except OSError:
+        shutil.copy2(target, tmp)
+    os.replace(tmp, stable)
+
+
+def _compile(build_dir: Path, library_paths: list[Path], output: Path) -> None:
+    global _compilations
+    command = [
+        COMPILER,
+        *COMPILE_FLAGS,
+        f"-I{_fmpy_include_dir()}",
+        f"-I{casadi_dir() / 'include'}",
+        "-I.",
+        "fmi2_wrapper.c",
+        f"{CASADI_SOURCE_NAME}.c",
+        *LINK_FLAGS,
+        *[str(p) for p in library_paths],
+        *SYSTEM_LIBRARIES,
+        "-o",
+        str(output),
+    ]
+    _compilations += 1
+    result = subprocess.run(command, cwd=build_dir, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(
+            f"compiling the FMU failed (exit {result.returncode}):\n  {' '.join(command)}\n"
+            f"{result.stderr.strip()}"
+        )
+
+
+def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
+    """Build (or fetch from the cache) the FMU for ``spec``.
+
+    Parameters
+    ----------
+    spec : FmuSpec
+        The sampled model.
+    out_dir : Path or str
+        Cache directory; created if needed. The FMU is written as
+        ``<model_name>-<hash>.fmu`` and ``<model_name>.fmu`` is pointed at it.
+
+    Returns
+    -------
+    Path
+        The hashed FMU file.
+
+    Raises
+    ------
+    ValueError
+        If the spec is inconsistent (sizes, names, units, libraries).
+    RuntimeError
+        If compilation fails; nothing is left in ``out_dir`` then.
+    """
+    if not _IDENTIFIER.match(spec.model_name):
+        raise ValueError(f"model_name {spec.model_name!r} must be a C identifier")
+    if not spec.sample_period_s > 0:
+        raise ValueError(f"{spec.model_name}: sample_period_s must be > 0, got {spec.sample_period_s}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    layout = make_layout(spec)
+    sources = generate_casadi_sources(spec)
+    library_paths = _static_library_paths(spec)
+    wrapper = WRAPPER_TEMPLATE.read_bytes()
+
+    parts = [(name, text.encode()) for name, text in sorted(sources.files.items())]
+    parts += [
+        ("fmi2_wrapper.c", wrapper),
+        ("modelDescription.xml", model_description_xml(spec, layout, _GUID_PLACEHOLDER)),
+        ("fmu_model.h", model_header(spec, layout, sources, _GUID_PLACEHOLDER).encode()),
+        ("compiler", _compiler_version().encode()),
+        ("flags", " ".join(COMPILE_FLAGS + LINK_FLAGS + SYSTEM_LIBRARIES).encode()),
+        ("exports", EXPORTS_MAP.encode()),
+    ]
+    for path in library_paths:
+        parts.append((path.name, hashlib.sha256(path.read_bytes()).digest()))
+    digest = _digest(parts)
+    guid = "{" + str(uuid.UUID(hex=digest[:32])) + "}"
+    target = out_dir / f"{spec.model_name}-{digest[:16]}.fmu"
+    if target.is_file():
+        _point_latest(out_dir, spec.model_name, target)
+        return target
+
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.model_name}-build-") as tmp:
+        build_dir = Path(tmp)
+        for name, text in sources.files.items():
+            (build_dir / name).write_text(text)
+        (build_dir / "fmu_model.h").write_text(model_header(spec, layout, sources, guid))
+        (build_dir / "fmi2_wrapper.c").write_bytes(wrapper)
+        (build_dir / "exports.map").write_text(EXPORTS_MAP)
+        binary = build_dir / f"{spec.model_name}.so"
+        _compile(build_dir, library_paths, binary)
+        archive = build_dir / "model.fmu"
+        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", model_description_xml(spec, layout, guid))
+            fmu.write(binary, f"binaries/linux64/{spec.model_name}.so")
+        os.replace(archive, target)
+    _point_latest(out_dir, spec.model_name, target)
+    return target

@@ -1,0 +1,94 @@
+"""``modelDescription.xml`` of a built FMU, written with ElementTree (user text is escaped)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from .layout import Layout
+from .spec import FmuSpec
+from .units import BASE_UNIT_EXPONENTS
+
+GENERATION_TOOL = "sts-cosim"
+
+
+def _number(value: float) -> str:
+    """Shortest text that reads back as exactly ``value``."""
+    return repr(float(value))
+
+
+def model_description_xml(spec: FmuSpec, layout: Layout, guid: str) -> bytes:
+    """UTF-8 ``modelDescription.xml`` for ``spec`` with variables from ``layout``."""
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "2.0",
+            "modelName": spec.model_name,
+            "guid": guid,
+            "description": spec.description,
+            "generationTool": GENERATION_TOOL,
+            "variableNamingConvention": "flat",
+            "numberOfEventIndicators": "0",
+        },
+    )
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": spec.model_name,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0",
+            "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false",
+        },
+    )
+    units = sorted({v.unit for v in layout.variables if v.unit})
+    if units:
+        unit_definitions = ET.SubElement(root, "UnitDefinitions")
+        for unit in units:
+            element = ET.SubElement(unit_definitions, "Unit", {"name": unit})
+            ET.SubElement(
+                element,
+                "BaseUnit",
+                {k: str(e) for k, e in sorted(BASE_UNIT_EXPONENTS[unit].items())},
+            )
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stepSize": _number(spec.sample_period_s)})
+
+    model_variables = ET.SubElement(root, "ModelVariables")
+    index_of_output = []
+    for index, v in enumerate(layout.variables, start=1):
+        attributes = {
+            "name": v.name,
+            "valueReference": str(v.value_reference),
+            "causality": v.causality,
+            "variability": v.variability,
+        }
+        if v.description:
+            attributes["description"] = v.description
+        if v.initial is not None:
+            attributes["initial"] = v.initial
+        element = ET.SubElement(model_variables, "ScalarVariable", attributes)
+        type_attributes = {}
+        if v.type == "Real" and v.unit:
+            type_attributes["unit"] = v.unit
+        if v.start is not None:
+            type_attributes["start"] = _number(v.start) if v.type == "Real" else str(int(v.start))
+        ET.SubElement(element, v.type, type_attributes)
+        if v.causality == "output":
+            index_of_output.append(index)
+
+    structure = ET.SubElement(root, "ModelStructure")
+    if index_of_output:
+        outputs = ET.SubElement(structure, "Outputs")
+        for index in index_of_output:
+            ET.SubElement(outputs, "Unknown", {"index": str(index)})
+        initial_unknowns = ET.SubElement(structure, "InitialUnknowns")
+        for index in index_of_output:
+            ET.SubElement(initial_unknowns, "Unknown", {"index": str(index)})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
