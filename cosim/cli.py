@@ -1,0 +1,206 @@
+"""The ``cosim`` command: each verb maps to one library function.
+
+Exit codes: 0 success, 1 a run or build failed, 2 bad input (scenario, FMU, arguments).
+Errors are printed as one line on stderr, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from .errors import CosimError, ScenarioError
+
+
+def _overrides(pairs: list[str] | None) -> dict:
+    from .scenario import parse_value
+
+    result = {}
+    for pair in pairs or []:
+        key, eq, value = pair.partition("=")
+        if not eq or not key:
+            raise ScenarioError("--set", pair, "expected KEY=VALUE (e.g. links.feedback.latency_s=0.01)")
+        result[key.strip()] = parse_value(value)
+    return result
+
+
+def _console(quiet: bool):
+    from rich.console import Console
+
+    return Console(quiet=quiet, highlight=False)
+
+
+def cmd_run(args) -> int:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from .run import run_scenario
+    from .scenario import load_scenario
+
+    console = _console(args.quiet)
+    scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    name = scenario.name or Path(args.scenario).stem
+    out = Path(args.out) if args.out else Path("results") / name
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+               TextColumn("t={task.fields[t]:.3f} s"), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=True, disable=args.quiet) as bar:
+        task = bar.add_task(name, total=1.0, t=scenario.start_s)
+
+        def progress(n: int, total: int) -> None:
+            bar.update(task, completed=n / max(total, 1), t=scenario.start_s + n * scenario.step_s)
+
+        result = run_scenario(scenario, base_dir, args.scenario, out, progress, profile=args.profile)
+    info = result.info
+    console.print(
+        f"[green]complete[/]: {scenario.duration_s:g} s simulated in {info['stepping_s']:.2f} s "
+        f"(real-time factor {info['real_time_factor']:.1f}, set-up {info['setup_s']:.2f} s)"
+    )
+    if result.summary:
+        _print_summary(console, result.summary)
+    console.print(f"results: {result.folder}")
+    for figure in sorted(result.folder.glob("*.png")) + sorted(result.folder.glob("*.html")) + sorted(result.folder.glob("*.gif")):
+        console.print(f"  {figure.name}")
+    return 0
+
+
+def _print_summary(console, summary: dict) -> None:
+    from rich.table import Table
+
+    table = Table(title="summary", show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_column("reference", style="dim")
+    for key, entry in summary.items():
+        if isinstance(entry, dict) and "value" in entry:
+            value, ref = entry["value"], entry.get("reference", "")
+            unit = entry.get("unit", "")
+        else:
+            value, ref, unit = entry, "", ""
+        text = f"{value:.4g}" if isinstance(value, float) else str(value)
+        table.add_row(key, f"{text} {unit}".strip(), str(ref))
+    console.print(table)
+
+
+def cmd_info(args) -> int:
+    from rich.table import Table
+
+    from .scenario import load_scenario
+    from .system import assemble, feedback_loops
+
+    console = _console(False)
+    scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    system = assemble(scenario, base_dir, args.scenario)
+    try:
+        table = Table(title=f"components ({scenario.algorithm}, step {scenario.step_s:g} s, {scenario.duration_s:g} s)")
+        for col in ("name", "kind", "period", "inputs", "outputs", "parameters", "notes"):
+            table.add_column(col)
+        for name, comp in system.components.items():
+            count = lambda c: str(sum(v.causality == c for v in comp.variables))  # noqa: E731
+            table.add_row(name, comp.kind, f"{scenario.period_of(name) * 1e3:g} ms", count("input"), count("output"),
+                          count("parameter"), comp.notes)
+        console.print(table)
+        links = Table(title="links")
+        for col in ("name", "from → to", "signals", "latency", "impairments"):
+            links.add_column(col)
+        for link in system.links:
+            spec = link.spec
+            impair = [f"jitter ≤ {link.timing.jitter_steps * scenario.step_s * 1e3:g} ms" if spec.jitter_s else "",
+                      f"loss {spec.loss_probability:g}" if spec.loss_probability else "",
+                      f"noise σ={spec.noise_std:g}" if spec.noise_std else "",
+                      f"quantum {spec.quantization:g}" if spec.quantization else "",
+                      f"saturation {list(spec.saturation)}" if spec.saturation else ""]
+            links.add_row(link.name, f"{link.source} → {link.target}", str(len(link.source_vars)),
+                          f"{link.timing.delay_steps * scenario.step_s * 1e3:g} ms", ", ".join(i for i in impair if i) or "-")
+        console.print(links)
+        loops = feedback_loops(system)
+        if loops:
+            console.print("[bold]feedback loops[/] (effective delay = co-simulation step delays + link latencies):")
+            for loop in loops:
+                console.print(f"  {' → '.join(loop.path)}: {loop.total_s * 1e3:g} ms "
+                              f"({loop.inherent_s * 1e3:g} ms from the exchange, {loop.latency_s * 1e3:g} ms from links)")
+    finally:
+        system.close()
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from .validate import validate_fmu_file
+
+    console = _console(args.quiet)
+    problems = validate_fmu_file(Path(args.fmu))
+    for problem in problems:
+        print(f"{args.fmu}: {problem}", file=sys.stderr)
+    if problems:
+        return 1
+    console.print(f"{args.fmu}: valid")
+    return 0
+
+
+def cmd_build(args) -> int:
+    from .components import available, builtin_fmu
+
+    console = _console(args.quiet)
+    names = args.names or available("cosim.fmus")
+    unknown = sorted(set(names) - set(available("cosim.fmus")))
+    if unknown:
+        raise ScenarioError("cosim build", "names", f"unknown FMU {', '.join(unknown)} (builtin: {', '.join(available('cosim.fmus'))})")
+    out = Path(args.out) if args.out else None
+    failed = 0
+    for name in names:
+        try:
+            path = builtin_fmu(name, None, out)
+            console.print(f"{name}: {path}")
+        except Exception as exc:  # noqa: BLE001 - report each failed build as one line, go on
+            print(f"cosim build: {name}: {exc}", file=sys.stderr)
+            failed += 1
+    return 1 if failed else 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
+    verbs = top.add_subparsers(dest="verb", required=True)
+
+    p = verbs.add_parser("run", help="run a scenario and write its results")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="result folder (default: results/<scenario name>)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
+    p.add_argument("--profile", action="store_true", help="time each component's steps")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.set_defaults(handler=cmd_run)
+
+    p = verbs.add_parser("info", help="print the resolved system and its feedback-loop delays")
+    p.add_argument("scenario")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    p.set_defaults(handler=cmd_info)
+
+    p = verbs.add_parser("validate", help="check an FMU (fmpy validation and our own checks)")
+    p.add_argument("fmu")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_validate)
+
+    p = verbs.add_parser("build", help="build the project's FMUs (cached)")
+    p.add_argument("names", nargs="*", help="FMUs to build (default: all)")
+    p.add_argument("--out", help="output folder (default: the FMU cache)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_build)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = lambda message, *a, **k: print(f"warning: {message}", file=sys.stderr)
+            return args.handler(args)
+    except CosimError as exc:
+        print(str(exc), file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""``cosim validate``: fmpy's static validation plus a smoke run of the FMU."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from .component import ComponentError
+
+
+def validate_fmu_file(path: Path) -> list[str]:
+    """Problems found in the FMU at ``path`` (empty when it is valid).
+
+    Checks: a zip archive, fmpy's model-description validation, FMI 2.0 Co-Simulation, a
+    binary for this platform, and that it instantiates, initialises with its start values,
+    takes one communication step and reports finite outputs.
+    """
+    from fmpy import platform as fmpy_platform
+    from fmpy.validation import validate_fmu
+
+    if not path.is_file():
+        return ["file not found"]
+    if not zipfile.is_zipfile(path):
+        return ["not an FMU (not a zip archive)"]
+    try:
+        problems = list(validate_fmu(str(path)))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions for broken files
+        return [f"model description cannot be read: {exc}"]
+    if problems:
+        return problems
+    from .components import FmuComponent
+
+    try:
+        component = FmuComponent(path, "validate")
+    except ComponentError as exc:
+        return [str(exc)]
+    identifier = component.description.coSimulation.modelIdentifier
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    binary = f"binaries/{fmpy_platform}/{identifier}"
+    if not any(n.startswith(binary) for n in names) and not any(n.startswith("sources/") for n in names):
+        return [f"no binary for this platform ({binary}.*) and no sources"]
+    try:
+        component.setup(0.0, {})
+        outputs = np.array([i for i, v in enumerate(component.variables) if v.causality == "output" and v.type == "Real"])
+        values = np.zeros(len(outputs))
+        if len(outputs):
+            component.get_real(outputs, values)
+        component.do_step(0.0, 1e-3)
+        if len(outputs):
+            component.get_real(outputs, values)
+        if not np.isfinite(values).all():
+            return ["non-finite outputs after one step with default values"]
+    except ComponentError as exc:
+        return [f"smoke run failed: {exc}"]
+    finally:
+        component.terminate()
+    return []
