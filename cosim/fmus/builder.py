@@ -32,7 +32,10 @@ from .spec import FmuSpec
 
 WRAPPER_TEMPLATE = Path(__file__).with_name("fmi2_wrapper.c")
 COMPILER = os.environ.get("STS_COSIM_CC", "gcc")
-COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=gnu11")
+# -ffp-contract=off: no fused multiply-add, so the FMU computes bit-for-bit what CasADi's
+# own evaluation (and NumPy) compute, on every x86-64/arm64 host.
+COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=gnu11",
+                 "-ffp-contract=off")
 # Only the FMI functions leave the shared object; everything else, including symbols of the
 # linked static libraries, stays local so that several FMUs can live in one process.
 EXPORTS_MAP = "{\n  global: fmi2*;\n  local: *;\n};\n"

@@ -494,8 +494,8 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
         }
         kind = real_kind(vr[i]);
         if (strcmp(kind, "output") == 0 || strcmp(kind, "state") == 0) {
-            LOG_ERROR(m, "%s: fmi2SetReal: '%s' is an %s and cannot be set", MODEL_NAME,
-                      REAL_NAMES[vr[i]], kind);
+            LOG_ERROR(m, "%s: fmi2SetReal: '%s' is %s and cannot be set", MODEL_NAME,
+                      REAL_NAMES[vr[i]], strcmp(kind, "output") == 0 ? "an output" : "a state");
             return fmi2Error;
         }
         if (strcmp(kind, "parameter") == 0 && m->st.mode == MODE_STEP) {

@@ -1,0 +1,152 @@
+"""Misuse and numerical failure give fmi2Error and a message for people, never a crash."""
+
+from __future__ import annotations
+
+import casadi
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmu_harness import TS
+
+from cosim.fmus import FmuSpec, Port, build_fmu
+
+FMI2_ERROR = 3
+
+
+def test_non_positive_sample_period_is_an_error_at_initialisation(probe_fmu, slave_factory):
+    for period in (0.0, -TS, float("nan")):
+        slave = slave_factory(probe_fmu)
+        slave.fmu.setupExperiment(startTime=0.0)
+        slave.fmu.enterInitializationMode()
+        slave.set(sample_period_s=period)
+        with pytest.raises(FMICallException) as error:
+            slave.fmu.exitInitializationMode()
+        assert error.value.status == FMI2_ERROR
+        assert any("sample_period_s must be positive" in m for m in slave.messages)
+        with pytest.raises(FMICallException):
+            slave.fmu.doStep(0.0, TS)
+
+
+def test_a_shorter_sample_period_set_at_initialisation_is_used(probe_fmu, slave_factory):
+    slave = slave_factory(probe_fmu)
+    slave.initialize(sample_period_s=TS / 4)
+    slave.fmu.doStep(0.0, TS)
+    assert slave.get("sample_index", "sample_time") == [3.0, 3 * TS / 4]
+
+
+def test_setting_an_output_or_a_state_is_an_error(probe_fmu, slave_factory):
+    slave = slave_factory(probe_fmu)
+    slave.initialize()
+    for name in ("sample_index", "count"):
+        with pytest.raises(FMICallException) as error:
+            slave.set(**{name: 1.0})
+        assert error.value.status == FMI2_ERROR
+    assert "'sample_index' is an output and cannot be set" in slave.messages[0]
+    assert "'count' is a state and cannot be set" in slave.messages[1]
+    # a rejected call changes nothing and the instance keeps working
+    assert slave.get("sample_index") == [0.0]
+    slave.fmu.doStep(0.0, TS)
+
+
+def test_unknown_references_and_parameters_after_initialisation_are_errors(probe_fmu,
+                                                                            slave_factory):
+    slave = slave_factory(probe_fmu)
+    slave.initialize()
+    with pytest.raises(FMICallException):
+        slave.fmu.getReal([999])
+    with pytest.raises(FMICallException):
+        slave.fmu.setReal([999], [1.0])
+    with pytest.raises(FMICallException):
+        slave.fmu.getInteger([0])
+    with pytest.raises(FMICallException):
+        slave.set(sample_period_s=1.0)
+    assert "unknown Real value reference 999" in slave.messages[0]
+    assert "fixed after initialisation" in slave.messages[-1]
+
+
+def test_calls_in_the_wrong_state_are_errors(probe_fmu, slave_factory):
+    slave = slave_factory(probe_fmu)
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0, TS)
+    assert "fmi2DoStep is not allowed in instantiated" in slave.messages[-1]
+    slave.initialize()
+    with pytest.raises(FMICallException):
+        slave.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0, -TS)
+    slave.fmu.terminate()
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0, TS)
+    # fmi2Reset brings the instance back to a fresh start
+    slave.fmu.reset()
+    slave.initialize(u=2.0)
+    assert slave.get("sampled_input", "count") == [2.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def square_root_fmu(fmu_dir):
+    x = casadi.SX.sym("x", 0)
+    u = casadi.SX.sym("u")
+    p = casadi.SX.sym("p", 0)
+    t = casadi.SX.sym("t")
+    step = casadi.Function("root", [x, u, p, t], [x, casadi.sqrt(u)])
+    spec = FmuSpec("square_root", step, inputs=(Port("u", start=1.0),), outputs=(Port("y"),),
+                   sample_period_s=TS)
+    return build_fmu(spec, fmu_dir)
+
+
+def test_nan_from_the_function_is_an_error_not_a_value(square_root_fmu, slave_factory):
+    slave = slave_factory(square_root_fmu)
+    slave.initialize()
+    slave.fmu.doStep(0.0, TS)
+    assert slave.get("y") == [1.0]
+    slave.set(u=-1.0)
+    with pytest.raises(FMICallException) as error:
+        slave.fmu.doStep(TS, TS)
+    assert error.value.status == FMI2_ERROR
+    assert "non-finite state or output at t = 0.10000000000000001 s" in slave.messages[-1]
+    assert slave.get("y") == [1.0]  # the failed sample was not committed
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(2 * TS, TS)
+
+
+def test_nan_at_initialisation_is_an_error(square_root_fmu, slave_factory):
+    slave = slave_factory(square_root_fmu)
+    slave.fmu.setupExperiment(startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    slave.set(u=-4.0)
+    with pytest.raises(FMICallException):
+        slave.fmu.exitInitializationMode()
+    assert "non-finite" in slave.messages[-1]
+
+
+def test_a_model_discretised_for_its_period_rejects_another(fmu_dir, slave_factory):
+    from cosim.fmus.library import sampled_integrator_spec
+
+    slave = slave_factory(build_fmu(sampled_integrator_spec(0.01), fmu_dir))
+    slave.fmu.setupExperiment(startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    slave.set(sample_period_s=0.02)
+    with pytest.raises(FMICallException):
+        slave.fmu.exitInitializationMode()
+    assert "discretised for sample_period_s = 0.01" in slave.messages[-1]
+
+
+def test_inconsistent_specs_are_rejected_when_building(fmu_dir):
+    x = casadi.SX.sym("x")
+    u = casadi.SX.sym("u")
+    p = casadi.SX.sym("p", 0)
+    t = casadi.SX.sym("t")
+    step = casadi.Function("f", [x, u, p, t], [x, u])
+    good = dict(inputs=(Port("u"),), outputs=(Port("y"),), states=(Port("x"),))
+    with pytest.raises(ValueError, match="port 'y': unknown unit 'furlong'"):
+        build_fmu(FmuSpec("bad_unit", step, **{**good, "outputs": (Port("y", "furlong"),)}), fmu_dir)
+    with pytest.raises(ValueError, match=r"step input 0 \(x, 'i0'\) has 1 elements, the spec declares 2"):
+        build_fmu(FmuSpec("bad_size", step, **{**good, "states": (Port("a"), Port("b"))}), fmu_dir)
+    with pytest.raises(ValueError, match="used twice"):
+        build_fmu(FmuSpec("bad_name", step, **{**good, "outputs": (Port("u"),)}), fmu_dir)
+    with pytest.raises(ValueError, match="C identifier"):
+        build_fmu(FmuSpec("bad name", step, **good), fmu_dir)
+    with pytest.raises(ValueError, match="noise_size=1"):
+        build_fmu(FmuSpec("bad_noise", step, noise_size=1, **good), fmu_dir)
+    with pytest.raises(ValueError, match="static library 'nosuchlib' not found"):
+        build_fmu(FmuSpec("bad_lib", step, static_libraries=("nosuchlib",), **good), fmu_dir)
