@@ -24,13 +24,14 @@ def forceplate_spec(options: BuildOptions = BuildOptions()) -> FmuSpec:
         parameters=PARAMETERS,
         states=functions.states,
         sample_period_s=options.sample_period_s,
+        # The filter coefficients hold only at the design rate: refuse any other period.
+        sample_period_fixed=True,
         initial_state=functions.initial_state,
         noise_size=len(CHANNELS),
         description=(
             f"Force plate under chair and subject, sampled at {options.sample_rate_hz:g} Hz, "
-            f"{filter_text}, up to {options.max_delay_samples} samples of delay. The filter "
-            f"is designed for sample_period_s = {options.sample_period_s:g} s: change the "
-            f"rate by rebuilding, not by setting sample_period_s."
+            f"{filter_text}, up to {options.max_delay_samples} samples of delay "
+            f"(build options: rebuild to change them)."
         ),
     )
 

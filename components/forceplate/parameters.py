@@ -40,7 +40,7 @@ OUTPUTS: tuple[Port, ...] = (
 def _per_channel(prefix: str, values: tuple[float, float, float], what: str) -> tuple[Port, ...]:
     return tuple(
         Port(f"{prefix}_{channel}", unit if prefix != "gain_error" else "1", value,
-             f"{what} of {channel}")
+             f"{channel}: {what}")
         for channel, unit, value in zip(CHANNELS, CHANNEL_UNITS, values)
     )
 
@@ -85,20 +85,27 @@ class BuildOptions:
     max_delay_samples: int = 10
 
     def __post_init__(self) -> None:
+        # Options may come from YAML or a command line as 6.0 or "100": normalise the types
+        # so that equal option sets hash (and cache) equally.
+        for name in ("sample_rate_hz", "cutoff_hz"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        for name in ("filter_order", "max_delay_samples"):
+            value = float(getattr(self, name))
+            if value != int(value):
+                raise ValueError(f"{name} must be an integer, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, int(value))
         nyquist_hz = self.sample_rate_hz / 2.0
         if not self.sample_rate_hz > 0.0:
             raise ValueError(f"sample_rate_hz must be > 0, got {self.sample_rate_hz}")
-        if self.filter_order < 0 or int(self.filter_order) != self.filter_order:
-            raise ValueError(f"filter_order must be an integer >= 0, got {self.filter_order}")
+        if self.filter_order < 0:
+            raise ValueError(f"filter_order must be >= 0, got {self.filter_order}")
         if self.filter_order > 0 and not 0.0 < self.cutoff_hz < nyquist_hz:
             raise ValueError(
                 f"cutoff_hz must lie in (0, {nyquist_hz}) Hz (the Nyquist frequency of "
                 f"sample_rate_hz={self.sample_rate_hz}), got {self.cutoff_hz}"
             )
-        if self.max_delay_samples < 0 or int(self.max_delay_samples) != self.max_delay_samples:
-            raise ValueError(
-                f"max_delay_samples must be an integer >= 0, got {self.max_delay_samples}"
-            )
+        if self.max_delay_samples < 0:
+            raise ValueError(f"max_delay_samples must be >= 0, got {self.max_delay_samples}")
 
     @property
     def sample_period_s(self) -> float:

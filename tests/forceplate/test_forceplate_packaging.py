@@ -1,0 +1,56 @@
+"""The force plate FMU as the rest of the project sees it: entry point, cache, ports."""
+
+import numpy as np
+import pytest
+from conftest import SAMPLE_PERIOD_S, PlateFmu, held
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+
+from components.forceplate.fmu import build_forceplate
+from cosim.components import builtin_fmu
+
+
+def test_entry_point_builds_the_plate(fmu_dir, plate):
+    assert builtin_fmu("forceplate", out_dir=fmu_dir) == plate.path
+
+
+def test_each_option_set_is_its_own_cached_fmu(fmu_dir, plate, unfiltered_plate):
+    assert plate.path != unfiltered_plate.path
+    assert build_forceplate(fmu_dir) == plate.path
+    assert build_forceplate(fmu_dir, filter_order=0, max_delay_samples=4) == unfiltered_plate.path
+    with pytest.raises(TypeError, match="unknown build option.*cutoff"):
+        build_forceplate(fmu_dir, cutof_hz=4.0)
+
+
+def test_ports_are_the_ones_of_the_conventions(plate):
+    description = read_model_description(str(plate.path))
+    by_causality = {}
+    for variable in description.modelVariables:
+        by_causality.setdefault(variable.causality, []).append(variable.name)
+    assert by_causality["input"] == ["ground_fx", "ground_fy", "ground_mz",
+                                     "chair_fx", "chair_fy", "chair_mz"]
+    assert by_causality["output"] == ["force_x", "force_y", "moment_z", "moment_z_ankle",
+                                      "cop_x", "cop_valid"]
+
+
+def test_the_plate_refuses_a_sample_period_it_was_not_designed_for(plate):
+    with pytest.raises(FMICallException):
+        plate.run(held(np.zeros((3, 6))), 3, {"sample_period_s": 0.005})
+
+
+def test_no_output_is_nan_without_load_and_cop_is_invalid(plate):
+    out = plate.run(held(np.zeros((50, 6))), 50)
+    for name, values in out.items():
+        assert np.all(np.isfinite(values)), name
+    assert np.all(out["cop_valid"] == 0.0) and np.all(out["cop_x"] == 0.0)
+
+
+def test_cop_becomes_valid_when_the_subject_steps_on(plate):
+    n = 200
+    inputs = np.zeros((n, 6))
+    inputs[100:, 1] = 900.0
+    inputs[100:, 2] = 0.04 * 900.0
+    out = plate.run(held(inputs), n, {"noise_std_force_y": 0.0})
+    assert np.all(out["cop_valid"][:100] == 0.0)
+    assert np.all(out["cop_valid"][150:] == 1.0)
+    np.testing.assert_allclose(out["cop_x"][180:], 0.04, atol=1e-3)
