@@ -29,7 +29,7 @@ def gain_fmu(fmu_dir) -> Path:
 
 @pytest.fixture(scope="session")
 def volt_gain_fmu(fmu_dir) -> Path:
-    """A gain whose ports are in volts, for unit-mismatch checks."""
+    """A gain whose ports are in newtons, for unit-mismatch checks."""
     return build_fmu(
-        gain_spec(1.0, model_name="volt_gain", input_port=Port("u", "V"), output_port=Port("y", "V")), fmu_dir
+        gain_spec(1.0, model_name="volt_gain", input_port=Port("u", "N"), output_port=Port("y", "N")), fmu_dir
     )
