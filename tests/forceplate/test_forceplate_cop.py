@@ -2,7 +2,7 @@
 
 import numpy as np
 import scipy.signal
-from conftest import IDEAL, SAMPLE_PERIOD_S, held
+from forceplate_harness import IDEAL, SAMPLE_PERIOD_S, held
 
 MASS_KG = 92.0
 INERTIA_KGM2 = 12.0  # about the CoM

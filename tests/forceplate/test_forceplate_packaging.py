@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import SAMPLE_PERIOD_S, PlateFmu, held
+from forceplate_harness import held
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 

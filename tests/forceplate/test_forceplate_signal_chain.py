@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import scipy.signal
-from conftest import IDEAL, SAMPLE_PERIOD_S, held
+from forceplate_harness import IDEAL, SAMPLE_PERIOD_S, held
 
 from components.forceplate.offline import reference_sensor_chain
 from components.forceplate.parameters import PARAMETER_DEFAULTS, BuildOptions
