@@ -94,7 +94,7 @@ def _sos_sample(sos: np.ndarray, z: list, x_in):
     """
     z_next = []
     x_cur = x_in
-    for s, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+    for s, (b0, b1, b2, _, a1, a2) in enumerate(np.asarray(sos).tolist()):
         x_new = b0 * x_cur + z[2 * s]
         z_next.append(b1 * x_cur - a1 * x_new + z[2 * s + 1])
         z_next.append(b2 * x_cur - a2 * x_new)
@@ -144,59 +144,60 @@ def _transduced(u, p: dict) -> list:
     ]
 
 
-def build_sensor_functions(options: BuildOptions) -> SensorFunctions:
-    """CasADi step and initial-state functions for one set of build options."""
-    sos = lowpass_sos(options)
-    zi_unit = unit_steady_state(sos).ravel().tolist()
+def _step_function(sos: np.ndarray, n_states: int, max_delay: int) -> casadi.Function:
     n_filter = 2 * len(sos)
-    max_delay = options.max_delay_samples
-    states = _state_ports(len(sos), max_delay)
-
-    x = casadi.SX.sym("x", len(states))
+    x = casadi.SX.sym("x", n_states)
     u = casadi.SX.sym("u", len(INPUTS))
     p_sym = casadi.SX.sym("p", len(PARAMETERS))
-    t = casadi.SX.sym("t")
+    t = casadi.SX.sym("t")  # the chain is time invariant; the spec's signature has t
     w = casadi.SX.sym("w", _N_CHANNELS)
     p = _parameter_dict(p_sym)
 
-    def filter_states(i):
-        return [x[i * n_filter + j] for j in range(n_filter)]
-
-    def register(i):
-        start = _N_CHANNELS * n_filter + i * max_delay
-        return [x[start + j] for j in range(max_delay)]
-
     x_next_filter, x_next_register, delivered = [], [], []
     for i, (c, value) in enumerate(zip(CHANNELS, _transduced(u, p))):
-        filtered, z_next = _sos_sample(sos, filter_states(i), value)
+        filter_states = [x[i * n_filter + j] for j in range(n_filter)]
+        register_start = _N_CHANNELS * n_filter + i * max_delay
+        register = [x[register_start + j] for j in range(max_delay)]
+
+        filtered, z_next = _sos_sample(sos, filter_states, value)
         noisy = filtered + p[f"noise_std_{c}"] * w[i]
         converted = _converter(noisy, p[f"range_{c}"], p[f"quantum_{c}"])
-        delivered.append(_delayed(converted, register(i), p["delay_samples"], max_delay))
+        delivered.append(_delayed(converted, register, p["delay_samples"], max_delay))
         x_next_filter += z_next
         if max_delay:
-            x_next_register += [converted] + register(i)[:-1]
+            x_next_register += [converted] + register[:-1]
 
     moment_o, cop_x, cop_valid = _derived_outputs(*delivered, p)
     y = casadi.vertcat(*delivered, moment_o, cop_x, cop_valid)
+    assert y.numel() == len(OUTPUTS)
     x_next = casadi.vertcat(*x_next_filter, *x_next_register)
-    step = casadi.Function(
-        "forceplate_step", [x, u, p_sym, t, w], [x_next, y],
-        ["x", "u", "p", "t", "w"], ["x_next", "y"],
-    )
+    return casadi.Function("forceplate_step", [x, u, p_sym, t, w], [x_next, y],
+                           ["x", "u", "p", "t", "w"], ["x_next", "y"])
 
+
+def _initial_state_function(sos: np.ndarray, max_delay: int) -> casadi.Function:
+    zi_unit = unit_steady_state(sos).ravel().tolist()
     u0 = casadi.SX.sym("u0", len(INPUTS))
-    p0 = _parameter_dict(p_sym)
+    p_sym = casadi.SX.sym("p", len(PARAMETERS))
+    p = _parameter_dict(p_sym)
     x0_filter, x0_register = [], []
-    for i, (c, value) in enumerate(zip(CHANNELS, _transduced(u0, p0))):
-        z0 = [zi_unit[j] * value for j in range(n_filter)]
+    for c, value in zip(CHANNELS, _transduced(u0, p)):
+        z0 = [zi_j * value for zi_j in zi_unit]
         # One noise-free sample from the steady state is the reading the register must hold.
         filtered, _ = _sos_sample(sos, z0, value)
-        converted = _converter(filtered, p0[f"range_{c}"], p0[f"quantum_{c}"])
         x0_filter += z0
-        x0_register += [converted] * max_delay
-    initial_state = casadi.Function(
-        "forceplate_initial_state", [p_sym, u0], [casadi.vertcat(*x0_filter, *x0_register)],
-        ["p", "u"], ["x0"],
+        x0_register += [_converter(filtered, p[f"range_{c}"], p[f"quantum_{c}"])] * max_delay
+    return casadi.Function("forceplate_initial_state", [p_sym, u0],
+                           [casadi.vertcat(*x0_filter, *x0_register)], ["p", "u"], ["x0"])
+
+
+def build_sensor_functions(options: BuildOptions) -> SensorFunctions:
+    """CasADi step and initial-state functions for one set of build options."""
+    sos = lowpass_sos(options)
+    states = _state_ports(len(sos), options.max_delay_samples)
+    return SensorFunctions(
+        step=_step_function(sos, len(states), options.max_delay_samples),
+        initial_state=_initial_state_function(sos, options.max_delay_samples),
+        states=states,
+        sos=sos,
     )
-    assert y.numel() == len(OUTPUTS)
-    return SensorFunctions(step, initial_state, states, sos)
