@@ -45,6 +45,8 @@ class PlateFmu:
         self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.input_refs = [self.refs[p.name] for p in INPUTS]
         self.output_refs = [self.refs[p.name] for p in OUTPUTS]
+        period = next(v for v in self.description.modelVariables if v.name == "sample_period_s")
+        self.sample_period_s = float(period.start)
 
     def close(self) -> None:
         """Remove the extracted files."""
@@ -56,11 +58,12 @@ class PlateFmu:
         n_samples: int,
         parameters: Mapping[str, float] | None = None,
         seed: int | None = None,
-        step_s: float = SAMPLE_PERIOD_S,
+        step_s: float | None = None,
     ) -> dict[str, np.ndarray]:
         """Outputs at the plate's samples ``t_k = k Ts``, ``k < n_samples``, one (n,) array each.
 
-        Inputs ``inputs_at(t)`` (6,) are set at every communication point ``t = i step_s``;
+        Inputs ``inputs_at(t)`` (6,) are set at every communication point ``t = i step_s``
+        (``step_s`` defaults to the sample period Ts);
         ``y_k`` is read at the first communication point after ``t_k``.
         """
         fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipped,
@@ -77,8 +80,10 @@ class PlateFmu:
             fmu.setReal(self.input_refs, list(inputs_at(0.0)))
             fmu.exitInitializationMode()
 
-            tolerance = 1e-9 * SAMPLE_PERIOD_S
-            t_last = (n_samples - 1) * SAMPLE_PERIOD_S
+            period_s = self.sample_period_s
+            step_s = period_s if step_s is None else step_s
+            tolerance = 1e-9 * period_s
+            t_last = (n_samples - 1) * period_s
             ends, outputs = [], []
             i = 0
             while not ends or ends[-1] <= t_last + tolerance:
@@ -91,7 +96,7 @@ class PlateFmu:
             fmu.terminate()
         finally:
             fmu.freeInstance()
-        sample_times = np.arange(n_samples) * SAMPLE_PERIOD_S
+        sample_times = np.arange(n_samples) * period_s
         rows = np.searchsorted(np.array(ends), sample_times + tolerance, side="right")
         values = np.array(outputs)[rows]
         return {port.name: values[:, j] for j, port in enumerate(OUTPUTS)}

@@ -2,11 +2,13 @@
 
 import numpy as np
 import pytest
-from forceplate_harness import held
+from forceplate_harness import PlateFmu, held
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from components.forceplate.fmu import build_forceplate
+from components.forceplate.offline import reference_sensor_chain
+from components.forceplate.parameters import BuildOptions
 from cosim.components import builtin_fmu
 
 
@@ -54,3 +56,23 @@ def test_cop_becomes_valid_when_the_subject_steps_on(plate):
     assert np.all(out["cop_valid"][:100] == 0.0)
     assert np.all(out["cop_valid"][150:] == 1.0)
     np.testing.assert_allclose(out["cop_x"][180:], 0.04, atol=1e-3)
+
+
+def test_other_build_options_give_the_reference_chain_at_their_rate(fmu_dir):
+    options = BuildOptions(sample_rate_hz=200.0, cutoff_hz=12.0, filter_order=4,
+                           max_delay_samples=2)
+    plate = PlateFmu(build_forceplate(fmu_dir, **options.__dict__))
+    try:
+        assert plate.sample_period_s == 0.005
+        rng = np.random.default_rng(12)
+        n = 400
+        inputs = np.column_stack([10 * rng.standard_normal((n, 2)) + [0.0, 800.0],
+                                  np.zeros((n, 4))])
+        parameters = {"noise_std_force_x": 0.0, "noise_std_force_y": 0.0, "noise_std_moment_z": 0.0,
+                      "delay_samples": 2}
+        out = plate.run(held(inputs, plate.sample_period_s), n, parameters)
+        expected = reference_sensor_chain(inputs, parameters, options)
+        for name, values in expected.items():
+            np.testing.assert_allclose(out[name], values, rtol=1e-12, atol=1e-9, err_msg=name)
+    finally:
+        plate.close()
