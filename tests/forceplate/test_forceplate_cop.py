@@ -37,7 +37,12 @@ def inertial_minus_gravity_wrench(t: np.ndarray):
 
 def zmp_x(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
     """``OZ = n x M^O / (R . n)`` with ``n = +y``: the point of y = 0 where the moment of the
-    inertial minus gravity wrench vanishes."""
+    inertial minus gravity wrench vanishes.
+
+    The paper prints the ZMP with ``M x n`` and the CoP with ``n x M``; solving
+    ``(M^O - OZ x R) x n = 0`` for ``OZ`` in the plane gives ``n x M``, the sign that makes
+    the ZMP equal the CoP after lift-off as the paper states.
+    """
     return moment / force[:, 1]
 
 
