@@ -81,6 +81,18 @@ class Component(ABC):
     def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
         """Read variables into ``out`` (n,) float, in place (no allocation in the hot loop)."""
 
+    def real_writer(self, references: np.ndarray, values: np.ndarray):
+        """A no-argument callable that sets ``values`` (read at call time) to ``references``.
+
+        The master binds its buffers once and calls the result every step; FMU components
+        return a raw C call on preallocated pointers.
+        """
+        return lambda: self.set_real(references, values)
+
+    def real_reader(self, references: np.ndarray, out: np.ndarray):
+        """A no-argument callable that reads ``references`` into ``out`` in place."""
+        return lambda: self.get_real(references, out)
+
     @abstractmethod
     def do_step(self, time: float, step: float) -> None:
         """Advance from ``time`` by ``step`` seconds; raise :class:`ComponentError` on failure."""

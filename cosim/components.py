@@ -76,7 +76,6 @@ class FmuComponent(Component):
         self._vr = np.array([v.valueReference for v in self._fmi_vars], dtype=np.uint32)
         self._slave = None
         self._unzipped: str | None = None
-        self._buffers: dict[tuple[int, int], tuple] = {}
         self._log: list[str] = []
         notes = self.description.coSimulation
         self.notes = "" if notes.canHandleVariableCommunicationStepSize else "fixed communication step only"
@@ -171,37 +170,41 @@ class FmuComponent(Component):
     def _last_log(self) -> str:
         return f": {self._log[-1]}" if self._log else ""
 
-    def _pointers(self, references: np.ndarray, values: np.ndarray) -> tuple:
-        key = (references.ctypes.data, values.ctypes.data, len(references))
-        cached = self._buffers.get(key)
-        if cached is None:
-            vr = np.ascontiguousarray(self._vr[references])
-            cached = (
-                vr,
-                vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)),
-                values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-                len(references),
-                references,
-                values,
-            )
-            self._buffers[key] = cached
-        return cached
+    def _bind(self, function: str, references: np.ndarray, values: np.ndarray):
+        """A raw C call of ``function`` on fixed value-reference and value buffers."""
+        vr = np.ascontiguousarray(self._vr[references])
+        if values.dtype != np.float64 or not values.flags.c_contiguous:
+            raise TypeError("value buffers must be contiguous float64 arrays")
+        vr_pointer = vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32))
+        value_pointer = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        raw, component, count = self._raw[function], self._component, len(vr)
+        keep = (vr, values)  # the pointers are valid while these arrays live
+
+        def call() -> None:
+            status = raw(component, vr_pointer, count, value_pointer)
+            if status > 1:
+                self._raise_status(function, status, keep)
+
+        return call
+
+    def _raise_status(self, function: str, status: int, _keep=None) -> None:
+        raise ComponentError(
+            f"component '{self.instance_name}': {function} returned {_STATUS.get(status, status)}{self._last_log()}"
+        )
+
+    def real_writer(self, references: np.ndarray, values: np.ndarray):
+        return self._bind("fmi2SetReal", references, values)
+
+    def real_reader(self, references: np.ndarray, out: np.ndarray):
+        return self._bind("fmi2GetReal", references, out)
 
     def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
-        _, vr, val, n, _, _ = self._pointers(references, values)
-        status = self._raw["fmi2SetReal"](self._component, vr, n, val)
-        if status > 1:
-            raise ComponentError(
-                f"component '{self.instance_name}': fmi2SetReal returned {_STATUS.get(status, status)}{self._last_log()}"
-            )
+        self._bind("fmi2SetReal", np.asarray(references), np.ascontiguousarray(values, dtype=float))()
 
     def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
-        _, vr, val, n, _, _ = self._pointers(references, out)
-        status = self._raw["fmi2GetReal"](self._component, vr, n, val)
-        if status > 1:
-            raise ComponentError(
-                f"component '{self.instance_name}': fmi2GetReal returned {_STATUS.get(status, status)}{self._last_log()}"
-            )
+        buffer = np.empty(len(references))
+        self._bind("fmi2GetReal", np.asarray(references), buffer)()
+        out[:] = buffer
 
     def do_step(self, time: float, step: float) -> None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)
@@ -225,7 +228,6 @@ class FmuComponent(Component):
         if self._unzipped:
             shutil.rmtree(self._unzipped, ignore_errors=True)
             self._unzipped = None
-        self._buffers.clear()
 
 
 def _start(variable) -> Any:

@@ -15,6 +15,7 @@ it is due), so latency is counted in base steps whatever the periods.
 
 from __future__ import annotations
 
+import math
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -40,9 +41,11 @@ class _Slot:
     out_names: list[str]
     published: np.ndarray
     scratch: np.ndarray
+    pending: np.ndarray
     pending_step: int = -1
-    pending: np.ndarray | None = None
     links_in: list = field(default_factory=list)
+    write: object = None
+    read: object = None
 
 
 @dataclass
@@ -98,9 +101,12 @@ class Master:
                 out_names=outputs,
                 published=np.zeros(len(outputs)),
                 scratch=np.zeros(len(outputs)),
+                pending=np.zeros(len(outputs)),
             )
-            if len(slot.out_refs):
-                self._read(comp, slot, slot.published, t0)
+            slot.write = comp.real_writer(slot.in_refs, slot.in_values) if len(inputs) else None
+            slot.read = comp.real_reader(slot.out_refs, slot.scratch) if len(outputs) else None
+            self._read(slot, t0)
+            slot.published[:] = slot.scratch
             slots[name] = slot
 
         links = []
@@ -138,7 +144,7 @@ class Master:
             if jacobi:
                 for slot in order:
                     if 0 <= slot.pending_step <= n:
-                        slot.published, slot.pending = slot.pending, slot.published
+                        slot.published[:] = slot.pending
                         slot.pending_step = -1
             is_record_step = n % record_every == 0
             if is_record_step:
@@ -154,22 +160,20 @@ class Master:
                 period = slot.period_steps * h
                 clock = wallclock.perf_counter() if profile else 0.0
                 try:
-                    if len(slot.in_refs):
-                        comp.set_real(slot.in_refs, slot.in_values)
+                    if slot.write is not None:
+                        slot.write()
                     comp.do_step(t, period)
                 except ComponentError as exc:
                     raise RunError(str(exc)) from None
-                target = slot.scratch if jacobi else slot.published
-                if len(slot.out_refs):
-                    self._read(comp, slot, target, t + period)
+                self._read(slot, t + period)
                 if profile:
                     component_time[slot.name] += wallclock.perf_counter() - clock
                 if jacobi:
-                    # outputs of [t, t+P) become visible at t+P; swap buffers, no copy
-                    if slot.pending is None:
-                        slot.pending = np.empty_like(slot.published)
-                    slot.scratch, slot.pending = slot.pending, slot.scratch
+                    # outputs of [t, t+P) become visible at t+P
+                    slot.pending[:] = slot.scratch
                     slot.pending_step = n + slot.period_steps
+                else:
+                    slot.published[:] = slot.scratch
             if is_record_step:
                 for i, (slot, index, is_input) in enumerate(column_source):
                     if is_input:
@@ -183,12 +187,16 @@ class Master:
         self.stats.steps = total_steps
         return recorder.frame(), self.stats
 
-    def _read(self, comp, slot: _Slot, out: np.ndarray, time: float) -> None:
+    def _read(self, slot: _Slot, time: float) -> None:
+        """Read a component's outputs into its scratch buffer and refuse non-finite values."""
+        if slot.read is None:
+            return
         try:
-            comp.get_real(slot.out_refs, out)
+            slot.read()
         except ComponentError as exc:
             raise RunError(str(exc)) from None
-        if not np.isfinite(out).all():
+        out = slot.scratch
+        if not math.isfinite(out.sum()):
             bad = [slot.out_names[i] for i in np.flatnonzero(~np.isfinite(out))[:5]]
             raise RunError(f"component '{slot.name}': non-finite output {', '.join(bad)} at t={time:.9g} s")
 
