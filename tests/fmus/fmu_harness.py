@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
+import itertools
 import shutil
+from functools import lru_cache
 from ctypes import byref
 from pathlib import Path
 
@@ -23,32 +26,49 @@ from cosim.fmus import FmuSpec, Port, build_fmu
 TS = 0.1  # s, sample period of the small test blocks
 
 
+@lru_cache(maxsize=None)
+def extracted(path: Path) -> str:
+    """Unzip each FMU once, so that its instances share one loaded library, as in a real
+    importer (and as the concurrency tests need)."""
+    directory = extract(str(path))
+    atexit.register(shutil.rmtree, directory, ignore_errors=True)
+    return directory
+
+
+# fmpy's native logger proxy keeps one Python logger per process (the last one installed),
+# so all instances share one set of callbacks and messages are sorted by instance name.
+_MESSAGES: dict[str, list[str]] = {}
+
+
+def _collect(component, instance_name, status, category, message):
+    _MESSAGES.setdefault(instance_name.decode(), []).append(message.decode())
+
+
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_collect)
+_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+addLoggerProxy(byref(_CALLBACKS))
+_instance_counter = itertools.count()
+
+
 class Slave:
     """One FMU instance driven by hand through fmpy, with its log messages collected."""
 
     def __init__(self, path: Path, instance_name: str = "instance"):
         self.model_description = read_model_description(str(path))
-        self.unzip_dir = extract(str(path))
+        self.unzip_dir = extracted(Path(path))
         self.vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
         self.type = {v.name: v.type for v in self.model_description.modelVariables}
-        self.messages: list[str] = []
-
-        def logger(component, instance, status, category, message):
-            self.messages.append(message.decode())
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        self._callbacks = callbacks
+        self.instance_name = f"{instance_name}-{next(_instance_counter)}"
+        self.messages: list[str] = _MESSAGES.setdefault(self.instance_name, [])
         self.fmu = FMU2Slave(
             guid=self.model_description.guid,
             unzipDirectory=self.unzip_dir,
             modelIdentifier=self.model_description.coSimulation.modelIdentifier,
-            instanceName=instance_name,
+            instanceName=self.instance_name,
         )
-        self.fmu.instantiate(callbacks=callbacks)
+        self.fmu.instantiate(callbacks=_CALLBACKS)
 
     def initialize(self, start_time: float = 0.0, **values) -> None:
         self.fmu.setupExperiment(startTime=start_time)
@@ -68,7 +88,6 @@ class Slave:
 
     def close(self) -> None:
         self.fmu.freeInstance()
-        shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
 
 def probe_spec(model_name: str = "probe", sample_period_s: float = TS) -> FmuSpec:

@@ -1,0 +1,152 @@
+"""A QP solved by daqp inside the FMU: statically linked, exact, safe with several instances."""
+
+from __future__ import annotations
+
+import threading
+
+import casadi
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from cosim.fmus import FmuSpec, Port, build_fmu
+
+HESSIAN = casadi.DM([[4.0, 1.0], [1.0, 2.0]])
+DT = 1e-3  # s
+
+
+def qp_spec() -> FmuSpec:
+    """``z = argmin 0.5 z'Hz + g'z`` s.t. ``-1 <= z <= 1``, ``z0 + z1 <= limit``.
+
+    The state accumulates ``z`` so that a wrong sample or a mixed-up instance shows later.
+    """
+    solver = casadi.conic("qp", "daqp", {"h": HESSIAN.sparsity(), "a": casadi.Sparsity.dense(1, 2)})
+    x = casadi.MX.sym("x", 2)
+    g = casadi.MX.sym("g", 2)
+    limit = casadi.MX.sym("limit")
+    t = casadi.MX.sym("t")
+    z = solver(h=HESSIAN, g=g, a=casadi.DM([[1.0, 1.0]]), lba=-casadi.inf, uba=limit,
+               lbx=-1.0, ubx=1.0)["x"]
+    step = casadi.Function("qp_step", [x, g, limit, t], [x + z, casadi.vertcat(z, x)])
+    return FmuSpec(
+        model_name="qp_block",
+        step=step,
+        inputs=(Port("g0"), Port("g1")),
+        outputs=(Port("z0"), Port("z1"), Port("sum0"), Port("sum1")),
+        parameters=(Port("limit", "", 0.5),),
+        states=(Port("s0"), Port("s1")),
+        sample_period_s=DT,
+        static_libraries=("daqpstat",),
+    )
+
+
+@pytest.fixture(scope="module")
+def qp_fmu(fmu_dir):
+    return build_fmu(qp_spec(), fmu_dir)
+
+
+def gradients(seed: int, n: int) -> np.ndarray:
+    return np.random.default_rng(seed).normal(scale=3.0, size=(n, 2))
+
+
+def run(slave, g: np.ndarray, first_step: int = 0) -> np.ndarray:
+    rows = []
+    for n, (g0, g1) in enumerate(g, start=first_step):
+        slave.set(g0=g0, g1=g1)
+        slave.fmu.doStep(n * DT, DT)
+        rows.append(slave.get("z0", "z1", "sum0", "sum1"))
+    return np.array(rows)
+
+
+def test_daqp_fmu_is_valid(qp_fmu):
+    assert validate_fmu(str(qp_fmu)) == []
+
+
+def test_fmu_matches_casadi_in_python(qp_fmu, slave_factory):
+    spec = qp_spec()
+    g = gradients(0, 300)
+    slave = slave_factory(qp_fmu)
+    slave.initialize()
+    fmu = run(slave, g)
+    x = casadi.DM.zeros(2)
+    for n, gn in enumerate(g):
+        x, y = spec.step(x, gn, 0.5, n * DT)
+        np.testing.assert_allclose(fmu[n], np.asarray(y).ravel(), rtol=0, atol=1e-12)
+    # the constraints are active often enough for the test to mean something
+    assert np.mean(np.isclose(fmu[:, 0] + fmu[:, 1], 0.5)) > 0.2
+    assert np.mean(np.isclose(np.abs(fmu[:, :2]), 1.0).any(axis=1)) > 0.2
+
+
+def test_interleaved_instances_equal_each_alone(qp_fmu, slave_factory):
+    g_a, g_b = gradients(1, 200), gradients(2, 200)
+    alone = []
+    for g in (g_a, g_b):
+        slave = slave_factory(qp_fmu)
+        slave.initialize()
+        alone.append(run(slave, g))
+    a, b = slave_factory(qp_fmu, "a"), slave_factory(qp_fmu, "b")
+    a.initialize()
+    b.initialize(limit=0.5)
+    rows_a, rows_b = [], []
+    for n in range(200):
+        rows_a.append(run(a, g_a[n:n + 1], n)[0])
+        rows_b.append(run(b, g_b[n:n + 1], n)[0])
+    np.testing.assert_array_equal(np.array(rows_a), alone[0])
+    np.testing.assert_array_equal(np.array(rows_b), alone[1])
+
+
+def run_long_steps(slave, g: np.ndarray, samples_per_step: int) -> np.ndarray:
+    """One communication step of ``samples_per_step`` samples per row of ``g``."""
+    h = samples_per_step * DT
+    rows = []
+    for n, (g0, g1) in enumerate(g):
+        slave.set(g0=g0, g1=g1)
+        slave.fmu.doStep(n * h, h)
+        rows.append(slave.get("z0", "z1", "sum0", "sum1"))
+    return np.array(rows)
+
+
+def test_instances_in_parallel_threads_equal_each_alone(qp_fmu, slave_factory):
+    # ctypes releases the GIL during fmi2DoStep and each call solves 200 QPs, so the threads
+    # are inside the generated code at the same time most of the run.
+    n_threads, samples_per_step = 3, 200
+    g = [gradients(10 + i, 40) for i in range(n_threads)]
+    alone = []
+    for gi in g:
+        slave = slave_factory(qp_fmu)
+        slave.initialize()
+        alone.append(run_long_steps(slave, gi, samples_per_step))
+    slaves = [slave_factory(qp_fmu, f"thread{i}") for i in range(n_threads)]
+    for slave in slaves:
+        slave.initialize()
+    results: list = [None] * n_threads
+    errors: list = []
+
+    def work(i):
+        try:
+            results[i] = run_long_steps(slaves[i], g[i], samples_per_step)
+        except Exception as error:  # reported below, with the thread's log
+            errors.append((i, error, slaves[i].messages))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(n_threads)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    for i in range(n_threads):
+        np.testing.assert_array_equal(results[i], alone[i])
+
+
+def test_an_infeasible_qp_is_an_fmi_error(qp_fmu, slave_factory):
+    slave = slave_factory(qp_fmu)
+    slave.initialize()
+    slave.fmu.doStep(0.0, DT)
+    slave.fmu.reset()
+    slave.fmu.setupExperiment(startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    slave.set(limit=-3.0)  # z0 + z1 <= -3 contradicts z >= -1
+    with pytest.raises(FMICallException):
+        slave.fmu.exitInitializationMode()
+    assert "step function failed (return code" in slave.messages[-1]
