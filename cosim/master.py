@@ -31,21 +31,30 @@ from .system import System
 
 @dataclass
 class _Slot:
-    """A component's buffers: inputs it reads, outputs it publishes."""
+    """A component's place in the master's buffers.
+
+    Its inputs and outputs are contiguous slices of the master's global input and output
+    arrays, so that ideal links are one gather per step and the finiteness check one sum.
+    """
 
     name: str
     period_steps: int
-    in_refs: np.ndarray
-    in_values: np.ndarray
-    out_refs: np.ndarray
+    period_s: float
+    in_names: list[str]
     out_names: list[str]
-    published: np.ndarray
-    scratch: np.ndarray
-    pending: np.ndarray
+    inputs: slice
+    outputs: slice
+    write: Callable[[], None]
+    read: Callable[[], None]
+    step: Callable[[float, float], None]
     pending_step: int = -1
-    links_in: list = field(default_factory=list)
-    write: object = None
-    read: object = None
+    gather_src: np.ndarray | None = None
+    gather_dst: np.ndarray | None = None
+    impaired: list = field(default_factory=list)
+
+
+def _nothing() -> None:
+    return None
 
 
 @dataclass
@@ -77,7 +86,8 @@ class Master:
         total_steps = int(round(scenario.duration_s / h))
         start_clock = wallclock.perf_counter()
 
-        slots: dict[str, _Slot] = {}
+        # -- set up every component and lay out the global buffers -----------------------
+        layout = []
         for name, comp in system.components.items():
             spec = scenario.components[name]
             try:
@@ -87,131 +97,167 @@ class Master:
             except (ValueError, TypeError) as exc:
                 raise RunError(f"component '{name}': setup failed: {exc}") from None
             variables = comp.variables
-            inputs = [v.name for v in variables if v.causality == "input" and v.type == "Real"]
-            outputs = [v.name for v in variables if v.causality == "output" and v.type == "Real"]
-            in_values = np.array(
-                [spec.inputs.get(n, variables[comp.reference(n)].start or 0.0) for n in inputs], dtype=float
-            )
-            slot = _Slot(
-                name=name,
-                period_steps=self._period_steps(name),
-                in_refs=np.array([comp.reference(n) for n in inputs], dtype=np.int64),
-                in_values=in_values,
-                out_refs=np.array([comp.reference(n) for n in outputs], dtype=np.int64),
-                out_names=outputs,
-                published=np.zeros(len(outputs)),
-                scratch=np.zeros(len(outputs)),
-                pending=np.zeros(len(outputs)),
-            )
-            slot.write = comp.real_writer(slot.in_refs, slot.in_values) if len(inputs) else None
-            slot.read = comp.real_reader(slot.out_refs, slot.scratch) if len(outputs) else None
-            self._read(slot, t0)
-            slot.published[:] = slot.scratch
-            slots[name] = slot
+            in_names = [v.name for v in variables if v.causality == "input" and v.type == "Real"]
+            out_names = [v.name for v in variables if v.causality == "output" and v.type == "Real"]
+            starts = [spec.inputs.get(n, variables[comp.reference(n)].start or 0.0) for n in in_names]
+            layout.append((name, comp, in_names, out_names, starts))
+        n_in = sum(len(item[2]) for item in layout)
+        n_out = sum(len(item[3]) for item in layout)
+        self.inputs = inputs = np.zeros(n_in)
+        self.published = published = np.zeros(n_out)
+        scratch = np.zeros(n_out)
+        pending = np.zeros(n_out)
 
-        links = []
+        slots: dict[str, _Slot] = {}
+        i0 = o0 = 0
+        for name, comp, in_names, out_names, starts in layout:
+            ins, outs = slice(i0, i0 + len(in_names)), slice(o0, o0 + len(out_names))
+            i0, o0 = ins.stop, outs.stop
+            inputs[ins] = starts
+            in_refs = np.array([comp.reference(v) for v in in_names], dtype=np.int64)
+            out_refs = np.array([comp.reference(v) for v in out_names], dtype=np.int64)
+            k = int(round(scenario.period_of(name) / h))
+            slot = _Slot(
+                name=name, period_steps=k, period_s=k * h, in_names=in_names, out_names=out_names,
+                inputs=ins, outputs=outs,
+                write=comp.real_writer(in_refs, inputs[ins]) if in_names else _nothing,
+                read=comp.real_reader(out_refs, scratch[outs]) if out_names else _nothing,
+                step=comp.do_step,
+            )
+            try:
+                slot.read()
+            except ComponentError as exc:
+                raise RunError(str(exc)) from None
+            self._check_finite(slot, scratch, t0)
+            slots[name] = slot
+        published[:] = scratch
+
+        # -- links: ideal ones become one gather, the others keep their own buffers ------
+        order = [slots[n] for n in system.order()]
+        jacobi = scenario.algorithm == "jacobi"
+        ideal_src: dict[str, list[int]] = {n: [] for n in slots}
+        ideal_dst: dict[str, list[int]] = {n: [] for n in slots}
         for resolved in system.links:
             src, dst = slots[resolved.source], slots[resolved.target]
-            src_index = np.array([src.out_names.index(v) for v in resolved.source_vars], dtype=np.int64)
-            in_names = [v.name for v in system.components[resolved.target].variables if v.causality == "input" and v.type == "Real"]
-            dst_pos = np.array([in_names.index(v) for v in resolved.target_vars], dtype=np.int64)
+            src_index = np.array([src.outputs.start + src.out_names.index(v) for v in resolved.source_vars], dtype=np.int64)
+            dst_index = np.array([dst.inputs.start + dst.in_names.index(v) for v in resolved.target_vars], dtype=np.int64)
             spec = resolved.spec
             link = Link(
                 resolved.name, len(src_index), resolved.timing,
                 noise_std=spec.noise_std, quantization=spec.quantization,
                 saturation=spec.saturation, loss_probability=spec.loss_probability, seed=scenario.seed,
             )
-            link.reset(src.published[src_index])
-            dst.links_in.append((link, src, src_index, dst_pos))
-            links.append(link)
+            if link.is_ideal:
+                ideal_src[dst.name] += src_index.tolist()
+                ideal_dst[dst.name] += dst_index.tolist()
+            else:
+                link.reset(published[src_index])
+                dst.impaired.append((link, src_index, dst_index))
+        for slot in slots.values():
+            slot.gather_src = np.array(ideal_src[slot.name], dtype=np.int64)
+            slot.gather_dst = np.array(ideal_dst[slot.name], dtype=np.int64)
+        all_src = np.concatenate([slot.gather_src for slot in order]) if order else np.zeros(0, np.int64)
+        all_dst = np.concatenate([slot.gather_dst for slot in order]) if order else np.zeros(0, np.int64)
+        impaired = [item for slot in order for item in slot.impaired]
+        single_rate = all(slot.period_steps == 1 for slot in order)
 
-        columns, column_source = self._record_plan(slots)
+        # -- recording -----------------------------------------------------------------
         record_every = int(round((scenario.record.period_s or h) / h))
-        rows = total_steps // record_every + 1
-        recorder = Recorder([f"{c}.{v}" for c, v in columns], rows)
-        record_buffer = np.zeros(len(columns))
+        names, out_cols, out_idx, in_cols, in_idx = [], [], [], [], []
+        for comp_name, var in system.recorded:
+            slot = slots[comp_name]
+            if var in slot.out_names:
+                out_cols.append(len(names))
+                out_idx.append(slot.outputs.start + slot.out_names.index(var))
+            else:
+                in_cols.append(len(names))
+                in_idx.append(slot.inputs.start + slot.in_names.index(var))
+            names.append(f"{comp_name}.{var}")
+        out_cols, out_idx = np.array(out_cols, dtype=np.int64), np.array(out_idx, dtype=np.int64)
+        in_cols, in_idx = np.array(in_cols, dtype=np.int64), np.array(in_idx, dtype=np.int64)
+        recorder = Recorder(names, total_steps // record_every + 1)
+        row = np.zeros(len(names))
 
-        order = [slots[n] for n in system.order()]
-        jacobi = scenario.algorithm == "jacobi"
         self.stats.setup_s = wallclock.perf_counter() - start_clock
         component_time = {n: 0.0 for n in slots}
-        stepping_start = wallclock.perf_counter()
         report_every = max(1, total_steps // 200)
         profile = self.profile
-
-        for n in range(total_steps + 1):
-            t = t0 + n * h
-            if jacobi:
-                for slot in order:
-                    if 0 <= slot.pending_step <= n:
-                        slot.published[:] = slot.pending
-                        slot.pending_step = -1
-            is_record_step = n % record_every == 0
-            if is_record_step:
-                for i, (slot, index, is_input) in enumerate(column_source):
-                    if not is_input:
-                        record_buffer[i] = slot.published[index]
-            for slot in order:
-                for link, src, src_index, dst_pos in slot.links_in:
-                    slot.in_values[dst_pos] = link.transfer(n, src.published[src_index])
-                if n == total_steps or n % slot.period_steps:
-                    continue
-                comp = system.components[slot.name]
-                period = slot.period_steps * h
-                clock = wallclock.perf_counter() if profile else 0.0
-                try:
-                    if slot.write is not None:
-                        slot.write()
-                    comp.do_step(t, period)
-                except ComponentError as exc:
-                    raise RunError(str(exc)) from None
-                self._read(slot, t + period)
-                if profile:
-                    component_time[slot.name] += wallclock.perf_counter() - clock
+        clock = wallclock.perf_counter
+        stepping_start = clock()
+        n = 0
+        try:
+            for n in range(total_steps + 1):
+                t = t0 + n * h
+                if jacobi and n:
+                    if single_rate:
+                        published[:] = scratch
+                    else:
+                        for slot in order:
+                            if 0 <= slot.pending_step <= n:
+                                published[slot.outputs] = pending[slot.outputs]
+                                slot.pending_step = -1
+                recording = n % record_every == 0
+                if recording:
+                    row[out_cols] = published[out_idx]
+                last = n == total_steps
                 if jacobi:
-                    # outputs of [t, t+P) become visible at t+P
-                    slot.pending[:] = slot.scratch
-                    slot.pending_step = n + slot.period_steps
+                    if len(all_src):
+                        inputs[all_dst] = published[all_src]
+                    for link, src_index, dst_index in impaired:
+                        inputs[dst_index] = link.transfer(n, published[src_index])
+                    if not last:
+                        for slot in order:
+                            if n % slot.period_steps:
+                                continue
+                            started = clock() if profile else 0.0
+                            slot.write()
+                            slot.step(t, slot.period_s)
+                            slot.read()
+                            if profile:
+                                component_time[slot.name] += clock() - started
+                            if not single_rate:
+                                pending[slot.outputs] = scratch[slot.outputs]
+                                slot.pending_step = n + slot.period_steps
+                        if not math.isfinite(scratch.sum()):
+                            self._find_non_finite(order, scratch, t)
                 else:
-                    slot.published[:] = slot.scratch
-            if is_record_step:
-                for i, (slot, index, is_input) in enumerate(column_source):
-                    if is_input:
-                        record_buffer[i] = slot.in_values[index]
-                recorder.record(t, record_buffer)
-            if progress is not None and (n % report_every == 0 or n == total_steps):
-                progress(n, total_steps)
+                    for slot in order:
+                        if len(slot.gather_src):
+                            inputs[slot.gather_dst] = published[slot.gather_src]
+                        for link, src_index, dst_index in slot.impaired:
+                            inputs[dst_index] = link.transfer(n, published[src_index])
+                        if last or n % slot.period_steps:
+                            continue
+                        started = clock() if profile else 0.0
+                        slot.write()
+                        slot.step(t, slot.period_s)
+                        slot.read()
+                        if profile:
+                            component_time[slot.name] += clock() - started
+                        self._check_finite(slot, scratch, t + slot.period_s)
+                        published[slot.outputs] = scratch[slot.outputs]
+                if recording:
+                    row[in_cols] = inputs[in_idx]
+                    recorder.record(t, row)
+                if progress is not None and (n % report_every == 0 or last):
+                    progress(n, total_steps)
+        except ComponentError as exc:
+            raise RunError(str(exc)) from None
 
-        self.stats.stepping_s = wallclock.perf_counter() - stepping_start
+        self.stats.stepping_s = clock() - stepping_start
         self.stats.component_s = component_time
         self.stats.steps = total_steps
         return recorder.frame(), self.stats
 
-    def _read(self, slot: _Slot, time: float) -> None:
-        """Read a component's outputs into its scratch buffer and refuse non-finite values."""
-        if slot.read is None:
-            return
-        try:
-            slot.read()
-        except ComponentError as exc:
-            raise RunError(str(exc)) from None
-        out = slot.scratch
-        if not math.isfinite(out.sum()):
-            bad = [slot.out_names[i] for i in np.flatnonzero(~np.isfinite(out))[:5]]
+    @staticmethod
+    def _check_finite(slot: _Slot, scratch: np.ndarray, time: float) -> None:
+        """Refuse a non-finite output of ``slot`` (computed for ``time``)."""
+        values = scratch[slot.outputs]
+        if not math.isfinite(values.sum()):
+            bad = [slot.out_names[i] for i in np.flatnonzero(~np.isfinite(values))[:5]]
             raise RunError(f"component '{slot.name}': non-finite output {', '.join(bad)} at t={time:.9g} s")
 
-    def _record_plan(self, slots: dict[str, _Slot]):
-        """Columns to record and, for each, the slot, index and whether it is an input."""
-        columns, sources = [], []
-        for comp_name, var in self.system.recorded:
-            slot = slots[comp_name]
-            comp = self.system.components[comp_name]
-            causality = comp.variables[comp.reference(var)].causality
-            if causality == "output":
-                sources.append((slot, slot.out_names.index(var), False))
-            else:
-                in_names = [v.name for v in comp.variables if v.causality == "input" and v.type == "Real"]
-                sources.append((slot, in_names.index(var), True))
-            columns.append((comp_name, var))
-        return columns, sources
+    def _find_non_finite(self, order: list[_Slot], scratch: np.ndarray, time: float) -> None:
+        for slot in order:
+            self._check_finite(slot, scratch, time + slot.period_s)
 
