@@ -1,0 +1,449 @@
+"""The body as an Exudyn multibody system: a minimal-coordinate kinematic tree with contacts.
+
+Model
+-----
+- ``ObjectKinematicTree`` with revolute-z ankle, knee and hip (the ``welded`` foot model), or
+  with a floating foot (prismatic x, prismatic y, revolute z at the ankle) ahead of them (the
+  ``contact`` foot model). Gravity is the tree's own gravity vector.
+- Joint torques enter as the tree's ``jointForceVector``, written between communication steps;
+  nothing in the step path calls back into Python.
+- Hip–chair contact: ``ObjectContactSphereTriangle``, a small sphere on the thigh under the
+  ischial tuberosities against a large triangle at seat height. It is a native penalty contact
+  (unilateral: no force while the gap is open) with Hunt–Crossley damping (proportional to the
+  penetration, so the force fades to zero as the contact opens instead of pulling as a linear
+  damper would) and regularised Coulomb friction: the friction force grows linearly with slip
+  velocity up to ``friction_velocity_m_s`` and is ``mu * N`` beyond. Heel and toe contacts of
+  the ``contact`` foot model are the same element against the ground.
+- Joint limits: ``ObjectConnectorCoordinateSpringDamperExt`` limit stops (one-sided linear
+  spring-dampers) against knee and hip hyper-extension.
+
+The initial state is a static equilibrium: contact forces and the minimum-norm joint torques
+that hold the posture are solved for first, and every contact starts compressed by exactly
+its static force, so nothing jumps at t = 0 when the inputs equal :attr:`static_torques`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import exudyn as exu
+import numpy as np
+from exudyn.itemInterface import (
+    MarkerBodyRigid,
+    MarkerKinematicTreeRigid,
+    MarkerNodeCoordinate,
+    NodeGenericData,
+    NodeGenericODE2,
+    NodePointGround,
+    ObjectConnectorCoordinateSpringDamperExt,
+    ObjectContactSphereTriangle,
+    ObjectGround,
+    ObjectKinematicTree,
+)
+from scipy.linalg import null_space
+
+from components.body.anthropometrics import BodyParameters
+from components.body.kinematics import BodyPoint, PlanarChain
+
+FOOT_MODELS = ("welded", "contact")
+INTEGRATORS = ("rk4", "generalized_alpha")
+
+# Half-width of the seat and ground triangles, m: far larger than any excursion of the body.
+_PLANE_HALF_SIZE_M = 50.0
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """Physical settings of contacts and joint limits (the tunable parameters of the body).
+
+    Attributes
+    ----------
+    seat_height_m : float
+        Seat surface above the ground, m.
+    seat_contact : bool
+        False removes the chair (standing studies).
+    friction_coefficient : float
+        Coulomb coefficient of the buttock–seat contact.
+    seat_stiffness_n_m : float
+        Normal penalty stiffness of the seat contact (buttock soft tissue on a firm seat), N/m.
+    seat_restitution : float
+        Coefficient of restitution of the seat contact (Hunt–Crossley damping), in (0, 1].
+    ground_friction_coefficient : float
+        Coulomb coefficient of heel and toe on the ground (``contact`` feet only).
+    ground_stiffness_n_m, ground_restitution : float
+        Per heel or toe point (``contact`` feet only), N/m and 1.
+    impact_velocity_m_s : float
+        Reference (minimum) impact velocity of the Hunt–Crossley damping, m/s. The damping
+        force is proportional to the penetration, so it vanishes as a contact opens; it would
+        pull only if a contact separated faster than
+        ``impact_velocity_m_s / (1.5 (1 - restitution))`` (0.48 m/s by default).
+    friction_velocity_m_s : float
+        Slip velocity below which friction is proportional to velocity (regularisation), m/s.
+    joint_limits : bool
+        False removes the hyper-extension stops.
+    knee_min_rad, hip_max_rad : float
+        Hyper-extension limits: ``q_knee >= knee_min_rad``, ``q_hip <= hip_max_rad``.
+    limit_stiffness_nm_rad, limit_damping_nms_rad : float
+        One-sided spring and damper beyond a limit.
+    contact_sphere_radius_m : float
+        Radius of the contact spheres; the sphere touches the plane at the body's contact point.
+    """
+
+    seat_height_m: float = 0.45
+    seat_contact: bool = True
+    friction_coefficient: float = 0.6
+    seat_stiffness_n_m: float = 1.0e5
+    seat_restitution: float = 0.3
+    ground_friction_coefficient: float = 0.8
+    ground_stiffness_n_m: float = 2.0e5
+    ground_restitution: float = 0.3
+    impact_velocity_m_s: float = 0.5
+    friction_velocity_m_s: float = 0.01
+    joint_limits: bool = True
+    knee_min_rad: float = 0.0
+    hip_max_rad: float = 0.35
+    limit_stiffness_nm_rad: float = 5.0e3
+    limit_damping_nms_rad: float = 100.0
+    contact_sphere_radius_m: float = 0.01
+
+
+@dataclass(frozen=True)
+class _Contact:
+    """A sphere on a body touching a horizontal plane at height ``plane_y_m``."""
+
+    name: str
+    centre: BodyPoint
+    plane_y_m: float
+    stiffness_n_m: float
+    restitution: float
+    friction: float
+
+
+class StaticEquilibriumError(ValueError):
+    """The initial posture cannot be held at rest (a contact would have to pull)."""
+
+
+class ExudynBody:
+    """The body's Exudyn system, its solver and its outputs.
+
+    Parameters
+    ----------
+    params : BodyParameters
+    settings : ContactSettings
+    foot_model : {"welded", "contact"}
+    integrator : {"rk4", "generalized_alpha"}
+    internal_step_s : float
+        Integrator step, s; communication steps are split into steps of at most this size.
+
+    Attributes
+    ----------
+    chain : PlanarChain
+        Kinematics of the same chain, for outputs.
+    n : int
+        Number of generalised coordinates (3 welded, 6 contact).
+    static_torques : (3,) N m
+        Joint torques that hold the initial state at rest (set by :meth:`initialize`).
+    """
+
+    def __init__(self, params: BodyParameters, settings: ContactSettings = ContactSettings(),
+                 foot_model: str = "welded", integrator: str = "rk4", internal_step_s: float = 1e-3):
+        if foot_model not in FOOT_MODELS:
+            raise ValueError(f"foot_model must be one of {', '.join(FOOT_MODELS)} (got {foot_model!r})")
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)} (got {integrator!r})")
+        if not (math.isfinite(internal_step_s) and 0.0 < internal_step_s <= 0.1):
+            raise ValueError(f"internal_step_s must be within (0, 0.1] s (got {internal_step_s!r})")
+        self.params = params
+        self.settings = settings
+        self.foot_model = foot_model
+        self.integrator = integrator
+        self.internal_step_s = float(internal_step_s)
+        self.chain = PlanarChain(params, floating_foot=foot_model == "contact")
+        self.n = self.chain.n
+        self.static_torques = np.zeros(3)
+        self._contacts = self._define_contacts()
+        self._tau = np.zeros(self.n)
+        self.mbs = None
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def _thigh(self) -> int:
+        return self.chain.first_segment + 1
+
+    @property
+    def _hat(self) -> int:
+        return self.chain.first_segment + 2
+
+    def _define_contacts(self) -> list[_Contact]:
+        p, s, r = self.params, self.settings, self.settings.contact_sphere_radius_m
+        contacts = []
+        if s.seat_contact:
+            # Thigh frame: origin at the knee, axis towards the hip along +y; the seat side of
+            # the thigh is -x. The sphere centre sits r inside the body from the contact point.
+            local = (-p.seat_contact_offset_m + r, p.thigh.length_m - p.seat_contact_from_hip_m)
+            contacts.append(_Contact("seat", BodyPoint(self._thigh, local), s.seat_height_m,
+                                     s.seat_stiffness_n_m, s.seat_restitution, s.friction_coefficient))
+        if self.foot_model == "contact":
+            for name, x in (("heel", p.heel_x_m), ("toe", p.toe_x_m)):
+                local = (x, r - p.ankle_height_m)  # foot frame: origin at the ankle
+                contacts.append(_Contact(name, BodyPoint(0, local), 0.0, s.ground_stiffness_n_m,
+                                         s.ground_restitution, s.ground_friction_coefficient))
+        return contacts
+
+    def full_coordinates(self, q: np.ndarray) -> np.ndarray:
+        """Generalised coordinates ``z`` (n,) for joint angles ``q`` (3,) rad, feet at rest and flat."""
+        return np.concatenate([np.zeros(self.n - 3), np.asarray(q, float)])
+
+    def contact_gap(self, contact: _Contact, z: np.ndarray) -> float:
+        """Distance of the sphere from its plane (< 0: penetration), m."""
+        centre = self.chain.point(contact.centre, z)[0]
+        return centre[1] - self.settings.contact_sphere_radius_m - contact.plane_y_m
+
+    # ------------------------------------------------------------------ statics
+    def _static_loads(self, z: np.ndarray, active: list[_Contact]) -> tuple[np.ndarray, np.ndarray]:
+        """Normal contact forces (N) and minimum-norm joint torques (N m) holding ``z`` at rest.
+
+        At rest the regularised friction is zero, so only normal forces act. The rows of the
+        unactuated coordinates (floating foot) must balance exactly; among the remaining
+        solutions the one with the smallest joint torques is taken.
+        """
+        gravity = self.chain.generalized_gravity(z)
+        normals = np.array([self.chain.point_jacobian(c.centre, z)[1] for c in active]).reshape(len(active), self.n).T
+        unactuated, actuated = slice(0, self.n - 3), slice(self.n - 3, self.n)
+        c_u, g_u = normals[unactuated], gravity[unactuated]
+        b_a, g_a = normals[actuated], gravity[actuated]
+        if active:
+            particular = np.linalg.lstsq(c_u, -g_u, rcond=None)[0] if self.n > 3 else np.zeros(len(active))
+            if self.n > 3 and np.abs(c_u @ particular + g_u).max() > 1e-9 * self.chain.total_mass_kg * 9.81:
+                raise StaticEquilibriumError("the feet cannot balance this posture at rest")
+            basis = null_space(c_u) if self.n > 3 else np.eye(len(active))
+            if basis.size:
+                mu = np.linalg.lstsq(b_a @ basis, -(g_a + b_a @ particular), rcond=None)[0]
+                forces = particular + basis @ mu
+            else:
+                forces = particular
+        else:
+            forces = np.zeros(0)
+        torques = -(g_a + b_a @ forces) if active else -g_a
+        return forces, torques
+
+    def _place(self, z: np.ndarray, active: list[_Contact], forces: np.ndarray) -> np.ndarray:
+        """Move the feet and the ankle so that each active contact is compressed by force/stiffness."""
+        z = z.copy()
+        depth = {c.name: f / c.stiffness_n_m for c, f in zip(active, forces)}
+        if self.foot_model == "contact":
+            heel, toe = depth.get("heel", 0.0), depth.get("toe", 0.0)
+            z[2] = math.asin((heel - toe) / self.params.foot_length_m)  # the more loaded end sinks deeper
+            heel_contact = next(c for c in self._contacts if c.name == "heel")
+            z[1] = 0.0
+            z[1] = -heel - self.contact_gap(heel_contact, z)
+        if "seat" in depth:
+            seat = next(c for c in active if c.name == "seat")
+            ankle = self.n - 3
+            for _ in range(50):
+                error = self.contact_gap(seat, z) + depth["seat"]
+                if abs(error) < 1e-15:
+                    break
+                slope = self.chain.point_jacobian(seat.centre, z)[1, ankle]
+                z[ankle] -= error / slope
+        return z
+
+    def static_state(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+        """Initial coordinates, holding torques and contact forces for the posture ``q`` (3,) rad.
+
+        Contacts whose gap at ``q`` (feet flat on the ground) is at most 1 mm are taken as
+        loaded; the state is then shifted by the static compressions until consistent.
+
+        Returns
+        -------
+        z0 : (n,) generalised coordinates
+        torques : (3,) N m
+        forces : dict of contact name to normal force, N
+        """
+        z = self.full_coordinates(q)
+        active = [c for c in self._contacts if self.contact_gap(c, z) <= 1e-3]
+        for _ in range(30):
+            forces, torques = self._static_loads(z, active)
+            if np.any(forces < 0.0):
+                names = ", ".join(c.name for c, f in zip(active, forces) if f < 0.0)
+                raise StaticEquilibriumError(f"the initial posture cannot be held at rest: the {names} contact "
+                                             "would have to pull (CoM outside the base of support)")
+            z_new = self._place(z, active, forces)
+            converged = np.abs(z_new - z).max() < 1e-14
+            z = z_new
+            if converged:
+                break
+        forces, torques = self._static_loads(z, active)
+        return z, torques, {c.name: float(f) for c, f in zip(active, forces)}
+
+    # ------------------------------------------------------------------ system
+    def initialize(self, q0: np.ndarray, dq0: np.ndarray | None = None, static: bool = True,
+                   start_time: float = 0.0) -> None:
+        """Build the system at joint angles ``q0`` (3,) rad and velocities ``dq0`` (3,) rad/s.
+
+        The joint torques start at :attr:`static_torques` (also without ``static``: then they
+        compensate gravity alone), so initial accelerations are those of the held posture until
+        :meth:`set_torques` is called.
+
+        With ``static`` the contacts touching at ``q0`` start compressed by their static forces
+        and :attr:`static_torques` holds the posture; otherwise ``q0`` is used as is (e.g. a
+        body dropped from above the seat).
+        """
+        q0 = np.asarray(q0, float)
+        if static:
+            z0, self.static_torques, self.initial_contact_forces = self.static_state(q0)
+        else:
+            z0 = self.full_coordinates(q0)
+            self.initial_contact_forces = {}
+            self.static_torques = -self.chain.generalized_gravity(z0)[self.n - 3:]
+        dz0 = np.zeros(self.n)
+        if dq0 is not None:
+            dz0[self.n - 3:] = dq0
+        self._tau[self.n - 3:] = self.static_torques
+        self._build(z0, dz0)
+        self._start_solver(start_time)
+
+    def _build(self, z0: np.ndarray, dz0: np.ndarray) -> None:
+        p, s = self.params, self.settings
+        self.system_container = exu.SystemContainer()
+        mbs = self.mbs = self.system_container.AddSystem()
+        n = self.n
+        self.node = mbs.AddNode(NodeGenericODE2(referenceCoordinates=[0.0] * n, initialCoordinates=list(z0),
+                                                initialCoordinates_t=list(dz0), numberOfODE2Coordinates=n))
+        shank, thigh, hat = p.segments
+        joint_types = [exu.JointType.RevoluteZ] * 3
+        offsets = [[0.0, p.ankle_height_m, 0.0], [0.0, shank.length_m, 0.0], [0.0, thigh.length_m, 0.0]]
+        masses = [s_.mass_kg for s_ in p.segments]
+        inertias = [s_.inertia_com_kgm2 for s_ in p.segments]
+        coms = [[0.0, s_.com_from_proximal_m, 0.0] for s_ in p.segments]
+        if n == 6:
+            joint_types = [exu.JointType.PrismaticX, exu.JointType.PrismaticY, exu.JointType.RevoluteZ] + joint_types
+            offsets = [[0.0, p.ankle_height_m, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]] + offsets[1:]
+            masses = [0.0, 0.0, p.foot_mass_kg] + masses
+            inertias = [0.0, 0.0, p.foot_inertia_com_kgm2] + inertias
+            coms = [[0.0] * 3, [0.0] * 3, [p.foot_com_x_m, p.foot_com_y_m - p.ankle_height_m, 0.0]] + coms
+        # Only the z inertia matters in the plane; x and y get the same value to keep the
+        # link inertia tensors positive definite.
+        self.tree = mbs.AddObject(ObjectKinematicTree(
+            nodeNumber=self.node, gravity=[0.0, -p.gravity_m_s2, 0.0], jointTypes=joint_types,
+            linkParents=list(range(-1, n - 1)), jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
+            jointOffsets=exu.Vector3DList(offsets), linkMasses=masses, linkCOMs=exu.Vector3DList(coms),
+            linkInertiasCOM=exu.Matrix3DList([np.eye(3) * i for i in inertias]),
+            jointForceVector=list(self._tau)))
+
+        ground = mbs.AddObject(ObjectGround())
+        r = s.contact_sphere_radius_m
+        half = _PLANE_HALF_SIZE_M
+        # Counter-clockwise seen from +y, so the triangle's normal points up.
+        plane = exu.Vector3DList([[-half, 0.0, half], [half, 0.0, half], [0.0, 0.0, -2.0 * half]])
+        self._contact_objects = {}
+        for contact in self._contacts:
+            plane_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0, contact.plane_y_m, 0.0]))
+            link = contact.centre.body if n == 3 else contact.centre.body + 2
+            sphere_marker = mbs.AddMarker(MarkerKinematicTreeRigid(objectNumber=self.tree, linkNumber=link,
+                                                                    localPosition=[*contact.centre.local_m, 0.0]))
+            gap = self.contact_gap(contact, z0)
+            data = mbs.AddNode(NodeGenericData(initialCoordinates=[gap, 0.0, 0.0, 0.0], numberOfDataCoordinates=4))
+            self._contact_objects[contact.name] = mbs.AddObject(ObjectContactSphereTriangle(
+                markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=r, trianglePoints=plane,
+                includeEdges=0, dynamicFriction=contact.friction, frictionProportionalZone=s.friction_velocity_m_s,
+                contactStiffness=contact.stiffness_n_m, contactDamping=0.0, impactModel=1,
+                restitutionCoefficient=contact.restitution, minimumImpactVelocity=s.impact_velocity_m_s,
+                ))
+
+        if s.joint_limits:
+            fixed = mbs.AddNode(NodePointGround())
+            fixed_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0))
+            wide = 10.0  # rad, an open side
+            for coordinate, lower, upper in ((n - 2, s.knee_min_rad, wide), (n - 1, -wide, s.hip_max_rad)):
+                joint_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node, coordinate=coordinate))
+                data = mbs.AddNode(NodeGenericData(initialCoordinates=[0.0, 0.0, 0.0], numberOfDataCoordinates=3))
+                mbs.AddObject(ObjectConnectorCoordinateSpringDamperExt(
+                    markerNumbers=[fixed_marker, joint_marker], nodeNumber=data, useLimitStops=True,
+                    frictionProportionalZone=1e-3,
+                    limitStopsLower=lower, limitStopsUpper=upper, limitStopsStiffness=s.limit_stiffness_nm_rad,
+                    limitStopsDamping=s.limit_damping_nms_rad))
+        mbs.Assemble()
+
+    def _start_solver(self, start_time: float) -> None:
+        sim = self.simulation_settings = exu.SimulationSettings()
+        ti = sim.timeIntegration
+        ti.startTime = start_time
+        ti.endTime = start_time + self.internal_step_s
+        ti.numberOfSteps = 1
+        ti.verboseMode = 0
+        sim.solution.file.write = False
+        sim.solution.sensors.active = False
+        sim.displayComputationTime = False
+        sim.displayStatistics = False
+        if self.integrator == "rk4":
+            ti.solverType = exu.DynamicSolverType.RK44
+            self.solver = exu.MainSolverExplicit()
+        else:
+            ti.solverType = exu.DynamicSolverType.GeneralizedAlpha
+            ti.generalizedAlpha.spectralRadius = 0.8
+            ti.generalizedAlpha.computeInitialAccelerations = True
+            ti.newton.useModifiedNewton = False
+            # Residuals are forces of hundreds of newtons: an absolute 1e-10 is below round-off.
+            ti.newton.relativeTolerance = 1e-10
+            ti.newton.absoluteTolerance = 1e-7
+            ti.discontinuous.iterationTolerance = 1e-6
+            ti.discontinuous.maxIterations = 5
+            ti.adaptiveStep = False
+            self.solver = exu.MainSolverImplicitSecondOrder()
+        self.solver.InitializeSolver(self.mbs, sim)
+        self.time = start_time
+
+    # ------------------------------------------------------------------ stepping
+    def set_torques(self, tau: np.ndarray) -> None:
+        """Joint torques (3,) N m, held until the next call."""
+        self._tau[self.n - 3:] = tau
+        self.mbs.SetObjectParameter(self.tree, "jointForceVector", self._tau)
+
+    def advance_to(self, end_time: float) -> None:
+        """Integrate from the current time to ``end_time`` (s) with the internal step."""
+        sim = self.simulation_settings
+        sim.timeIntegration.endTime = end_time
+        self.solver.it.endTime = end_time
+        if not self.solver.SolveSteps(self.mbs, sim):
+            raise RuntimeError(f"Exudyn solver failed between t={self.time:.6f} s and t={end_time:.6f} s")
+        self.time = end_time
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Current ``z``, ``dz``, ``ddz`` (n,) each."""
+        data = self.mbs.systemData
+        return (np.asarray(data.GetODE2Coordinates()), np.asarray(data.GetODE2Coordinates_t()),
+                np.asarray(data.GetODE2Coordinates_tt()))
+
+    def set_state(self, z: np.ndarray, dz: np.ndarray) -> None:
+        """Overwrite the current coordinates and velocities (tests and linearisation)."""
+        data = self.mbs.systemData
+        data.SetODE2Coordinates(list(z))
+        data.SetODE2Coordinates_t(list(dz))
+
+    def mass_matrix(self) -> np.ndarray:
+        """Exudyn's mass matrix at the current state, (n, n)."""
+        self.solver.ComputeMassMatrix(self.mbs)
+        return np.asarray(self.solver.GetSystemMassMatrix())
+
+    def right_hand_side(self) -> np.ndarray:
+        """Exudyn's right-hand side ``G + tau + contacts - N`` at the current state, (n,)."""
+        self.solver.ComputeODE2RHS(self.mbs)
+        return np.asarray(self.solver.GetSystemResidual())
+
+    def contact_force(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Force on the body (2,) N and its point of application (2,) m for contact ``name``."""
+        obj = self._contact_objects[name]
+        force = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Force)
+        point = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Position)
+        return np.array(force[:2]), np.array(point[:2])
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        return tuple(self._contact_objects)
+
+
+def with_gravity(params: BodyParameters, gravity_m_s2: float) -> BodyParameters:
+    """``params`` with another gravity magnitude, m/s2."""
+    return replace(params, gravity_m_s2=float(gravity_m_s2))

@@ -1,0 +1,175 @@
+"""The body plant: parameters in, Exudyn inside, the ports of ``docs/conventions.md`` out.
+
+Both the native component and the FMU drive one :class:`BodyPlant`, so they compute the same
+numbers by construction.
+
+Wrenches (``docs/conventions.md``, paper eq. 1)
+-----------------------------------------------
+- Inertial − gravity wrench at O: ``R = m (a_G − g)``, ``M_O = m OG × (a_G − g) + dH_G/dt``,
+  with the whole-body mass m and CoM G (feet included; welded feet have a_G contribution 0).
+- Chair wrench: the seat contact force F applied at the contact point P: ``(F, OP × F)``.
+- Ground wrench: ``welded`` feet: by momentum balance, inertial − gravity − chair.
+  ``contact`` feet: the sum of the heel and toe contact forces and their moments at O.
+- CoP ``x = M_O,ground / F_y,ground``; ZMP ``x = M_O / R_y`` of the inertial − gravity wrench
+  (the point where its moment vanishes in the plane). Both are only meaningful once the chair
+  no longer pushes; they are 0 with ``cop_valid = 0`` otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from components.body.anthropometrics import BodyParameters, seated_posture
+from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
+from components.body.kinematics import BodyPoint
+from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
+
+#: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
+_LOADED_FRACTION = 1e-3
+
+_POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
+             "impact_velocity_m_s", "friction_velocity_m_s", "limit_stiffness_nm_rad")
+_NON_NEGATIVE = ("friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
+_UNIT_INTERVAL = ("seat_restitution", "ground_restitution")
+
+
+def resolve_parameters(parameters: Mapping[str, float | int | bool]) -> dict[str, float | bool]:
+    """Defaults overridden by ``parameters``; ValueError naming an unknown or invalid one."""
+    values = dict(PARAMETER_DEFAULTS)
+    for name, value in parameters.items():
+        if name not in values:
+            raise ValueError(f"unknown body parameter {name!r} (parameters: {', '.join(PARAMETER_DEFAULTS)})")
+        values[name] = value
+    kinds = {p.name: p.type for p in PARAMETERS}
+    for name, value in values.items():
+        if kinds[name] == "Boolean":
+            values[name] = bool(value)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"body parameter {name} must be a finite number (got {value!r})")
+        values[name] = float(value)
+        if name in _POSITIVE and value <= 0.0:
+            raise ValueError(f"body parameter {name} must be > 0 (got {value!r})")
+        if name in _NON_NEGATIVE and value < 0.0:
+            raise ValueError(f"body parameter {name} must be >= 0 (got {value!r})")
+        if name in _UNIT_INTERVAL and not 0.0 < value <= 1.0:
+            raise ValueError(f"body parameter {name} must be within (0, 1] (got {value!r})")
+    if values["start_seated"] and not values["seat_contact"]:
+        raise ValueError("body parameter start_seated needs seat_contact (there is no chair to sit on)")
+    return values
+
+
+class BodyPlant:
+    """One simulated body with fixed options and parameters.
+
+    Parameters
+    ----------
+    parameters : mapping
+        Values of :data:`components.body.ports.PARAMETERS` (others keep their defaults).
+    foot_model : {"welded", "contact"}
+    integrator : {"rk4", "generalized_alpha"}
+    internal_step_s : float or None
+        Integrator step, s; None picks 1 ms for welded feet and 0.25 ms for contact feet (the
+        light foot on stiff heel and toe contacts needs it with RK4).
+    table : {"de_leva", "winter"}
+    start_time : float
+        s.
+
+    Attributes
+    ----------
+    params : BodyParameters
+    body : ExudynBody
+    outputs : (len(OUTPUT_NAMES),) float
+        Current output values, in the order of :data:`components.body.ports.OUTPUT_NAMES`.
+    """
+
+    def __init__(self, parameters: Mapping[str, float | int | bool] = {}, foot_model: str = "welded",
+                 integrator: str = "rk4", internal_step_s: float | None = None, table: str = "de_leva",
+                 start_time: float = 0.0):
+        values = self.parameters = resolve_parameters(parameters)
+        params = BodyParameters.from_subject(values["mass_kg"], values["height_m"], table)
+        self.params = params = with_gravity(params, values["gravity_m_s2"])
+        settings = ContactSettings(
+            seat_height_m=values["seat_height_m"], seat_contact=values["seat_contact"],
+            friction_coefficient=values["friction_coefficient"], seat_stiffness_n_m=values["seat_stiffness_n_m"],
+            seat_restitution=values["seat_restitution"],
+            ground_friction_coefficient=values["ground_friction_coefficient"],
+            ground_stiffness_n_m=values["ground_stiffness_n_m"], ground_restitution=values["ground_restitution"],
+            impact_velocity_m_s=values["impact_velocity_m_s"], friction_velocity_m_s=values["friction_velocity_m_s"],
+            joint_limits=values["joint_limits"], knee_min_rad=values["knee_min_rad"], hip_max_rad=values["hip_max_rad"],
+            limit_stiffness_nm_rad=values["limit_stiffness_nm_rad"],
+            limit_damping_nms_rad=values["limit_damping_nms_rad"])
+        if internal_step_s is None:
+            internal_step_s = 1e-3 if foot_model == "welded" else 2.5e-4
+        self.body = ExudynBody(params, settings, foot_model, integrator, internal_step_s)
+        if values["start_seated"]:
+            knee = values["knee_angle_rad"] or None
+            q0 = seated_posture(params, values["seat_height_m"], values["trunk_angle_rad"], knee_angle_rad=knee)
+        else:
+            q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
+        self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)
+        self._head = BodyPoint(self.body.chain.first_segment + 2, (0.0, params.hat.length_m))
+        self._weight = params.total_mass_kg * params.gravity_m_s2
+        self.outputs = np.zeros(len(OUTPUT_NAMES))
+        self.update_outputs()
+
+    @property
+    def static_torques(self) -> np.ndarray:
+        """(3,) N m that hold the initial state at rest (the torques until the first input)."""
+        return self.body.static_torques.copy()
+
+    @property
+    def time(self) -> float:
+        return self.body.time
+
+    def step(self, tau: np.ndarray, end_time: float) -> None:
+        """Hold the joint torques ``tau`` (3,) N m and integrate to ``end_time`` s."""
+        self.body.set_torques(tau)
+        self.body.advance_to(end_time)
+        self.update_outputs()
+
+    def inertial_minus_gravity_wrench(self, motion) -> np.ndarray:
+        """``(R_x, R_y, M_O)`` of the inertial minus gravity wrench, N and N m."""
+        m = self.params.total_mass_kg
+        g = np.array([0.0, -self.params.gravity_m_s2])
+        force = m * (motion.com_acceleration - g)
+        moment = motion.com[0] * force[1] - motion.com[1] * force[0] + motion.angular_momentum_com_rate
+        return np.array([force[0], force[1], moment])
+
+    def update_outputs(self) -> None:
+        """Recompute :attr:`outputs` from the current state."""
+        body, out = self.body, self.outputs
+        z, dz, ddz = body.state()
+        motion = body.chain.motion(z, dz, ddz)
+        head = body.chain.point(self._head, z)[0]
+        names = body.contact_names
+        chair = np.zeros(3)
+        if "seat" in names:
+            force, point = body.contact_force("seat")
+            chair = np.array([force[0], force[1], point[0] * force[1] - point[1] * force[0]])
+        total = self.inertial_minus_gravity_wrench(motion)
+        if body.foot_model == "welded":
+            ground = total - chair
+        else:
+            ground = np.zeros(3)
+            for name in ("heel", "toe"):
+                force, point = body.contact_force(name)
+                ground += (force[0], force[1], point[0] * force[1] - point[1] * force[0])
+        seated = chair[1] > 0.0
+        valid = (not seated) and ground[1] > _LOADED_FRACTION * self._weight and total[1] > _LOADED_FRACTION * self._weight
+        out[0:3], out[3:6], out[6:9] = z[-3:], dz[-3:], ddz[-3:]
+        out[9:11], out[11:13], out[13:15] = motion.com, motion.com_velocity, motion.com_acceleration
+        out[15] = motion.angular_momentum_com
+        out[16:18] = head
+        out[18], out[19], out[20] = chair[1], chair[0], 1.0 if seated else 0.0
+        out[21:24] = chair
+        out[24:27] = ground
+        out[27] = ground[2] / ground[1] if valid else 0.0
+        out[28] = 1.0 if valid else 0.0
+        out[29] = total[2] / total[1] if valid else 0.0
+        if not np.all(np.isfinite(out)):
+            bad = [n for n, v in zip(OUTPUT_NAMES, out) if not math.isfinite(v)]
+            raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")

@@ -1,0 +1,93 @@
+"""The body's variables, shared by the native component and the FMU.
+
+Port names follow ``docs/conventions.md``; parameters are the physical settings with their
+defaults (FMI causality ``parameter``, applied once at initialisation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+INPUTS: tuple[tuple[str, str, str], ...] = (
+    ("tau_ankle", "N.m", "ankle torque on the shank (both legs), about +z"),
+    ("tau_knee", "N.m", "knee torque on the thigh (both legs), about +z"),
+    ("tau_hip", "N.m", "hip torque on the HAT (both legs), about +z"),
+)
+
+OUTPUTS: tuple[tuple[str, str, str], ...] = (
+    ("q_ankle", "rad", "shank w.r.t. the foot"),
+    ("q_knee", "rad", "thigh w.r.t. the shank"),
+    ("q_hip", "rad", "HAT w.r.t. the thigh"),
+    ("dq_ankle", "rad/s", "ankle velocity"),
+    ("dq_knee", "rad/s", "knee velocity"),
+    ("dq_hip", "rad/s", "hip velocity"),
+    ("ddq_ankle", "rad/s2", "ankle acceleration"),
+    ("ddq_knee", "rad/s2", "knee acceleration"),
+    ("ddq_hip", "rad/s2", "hip acceleration"),
+    ("com_x", "m", "whole-body CoM x (feet included)"),
+    ("com_y", "m", "whole-body CoM y"),
+    ("com_vx", "m/s", "CoM velocity x"),
+    ("com_vy", "m/s", "CoM velocity y"),
+    ("com_ax", "m/s2", "CoM acceleration x"),
+    ("com_ay", "m/s2", "CoM acceleration y"),
+    ("angular_momentum_com", "kg.m2/s", "angular momentum about the CoM (z)"),
+    ("head_x", "m", "head vertex x"),
+    ("head_y", "m", "head vertex y"),
+    ("chair_normal_force", "N", "seat force on the subject, normal to the seat (up)"),
+    ("chair_tangential_force", "N", "seat force on the subject, along the seat (+x)"),
+    ("chair_contact", "1", "1 while the seat pushes (normal force > 0)"),
+    ("chair_fx", "N", "chair wrench on the subject, force x"),
+    ("chair_fy", "N", "chair wrench on the subject, force y"),
+    ("chair_mz", "N.m", "chair wrench on the subject, moment at O"),
+    ("ground_fx", "N", "ground wrench on the feet, force x"),
+    ("ground_fy", "N", "ground wrench on the feet, force y"),
+    ("ground_mz", "N.m", "ground wrench on the feet, moment at O"),
+    ("cop_x", "m", "centre of pressure of the ground wrench (0 unless cop_valid)"),
+    ("cop_valid", "1", "1 after seat-off with the feet loaded"),
+    ("zmp_x", "m", "ZMP of the inertial minus gravity wrench (0 unless cop_valid)"),
+)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One tunable-at-initialisation parameter: ``name``, FMI ``type``, ``default``, ``unit``."""
+
+    name: str
+    type: str
+    default: float | bool
+    unit: str
+    description: str
+
+
+PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("mass_kg", "Real", 92.0, "kg", "total body mass"),
+    Parameter("height_m", "Real", 1.93, "m", "standing height"),
+    Parameter("gravity_m_s2", "Real", 9.81, "m/s2", "magnitude of gravity"),
+    Parameter("start_seated", "Boolean", True, "", "start seated (else at the q_*_start angles)"),
+    Parameter("seat_height_m", "Real", 0.45, "m", "seat surface above the ground"),
+    Parameter("trunk_angle_rad", "Real", -0.1, "rad", "initial absolute HAT angle when seated (< 0 forward)"),
+    Parameter("knee_angle_rad", "Real", 0.0, "rad", "initial q_knee when seated; 0: thighs flat on the seat"),
+    Parameter("start_at_rest", "Boolean", True, "", "preload the touching contacts to static equilibrium"),
+    Parameter("q_ankle_start", "Real", 0.0, "rad", "initial q_ankle when not seated"),
+    Parameter("q_knee_start", "Real", 0.0, "rad", "initial q_knee when not seated"),
+    Parameter("q_hip_start", "Real", 0.0, "rad", "initial q_hip when not seated"),
+    Parameter("seat_contact", "Boolean", True, "", "model the chair"),
+    Parameter("friction_coefficient", "Real", 0.6, "1", "buttock-seat Coulomb coefficient"),
+    Parameter("seat_stiffness_n_m", "Real", 1.0e5, "N/m", "seat contact stiffness"),
+    Parameter("seat_restitution", "Real", 0.3, "1", "seat contact restitution (Hunt-Crossley)"),
+    Parameter("ground_friction_coefficient", "Real", 0.8, "1", "heel/toe-ground Coulomb coefficient"),
+    Parameter("ground_stiffness_n_m", "Real", 2.0e5, "N/m", "heel or toe contact stiffness"),
+    Parameter("ground_restitution", "Real", 0.3, "1", "heel/toe restitution (Hunt-Crossley)"),
+    Parameter("impact_velocity_m_s", "Real", 0.5, "m/s", "reference impact velocity of the contact damping"),
+    Parameter("friction_velocity_m_s", "Real", 0.01, "m/s", "friction regularisation velocity"),
+    Parameter("joint_limits", "Boolean", True, "", "knee and hip hyper-extension stops"),
+    Parameter("knee_min_rad", "Real", 0.0, "rad", "knee hyper-extension limit (q_knee >= this)"),
+    Parameter("hip_max_rad", "Real", 0.35, "rad", "hip hyper-extension limit (q_hip <= this)"),
+    Parameter("limit_stiffness_nm_rad", "Real", 5.0e3, "N.m/rad", "joint-limit stiffness"),
+    Parameter("limit_damping_nms_rad", "Real", 100.0, "N.m.s/rad", "joint-limit damping"),
+)
+
+PARAMETER_DEFAULTS: dict[str, float | bool] = {p.name: p.default for p in PARAMETERS}
+INPUT_NAMES = tuple(name for name, _, _ in INPUTS)
+OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUTS)
+OUTPUT_INDEX = {name: i for i, name in enumerate(OUTPUT_NAMES)}
