@@ -18,6 +18,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import threading
 import uuid
 import zipfile
 from functools import lru_cache
@@ -36,10 +37,25 @@ COMPILER = os.environ.get("STS_COSIM_CC", "gcc")
 # own evaluation (and NumPy) compute, on every x86-64/arm64 host.
 COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=gnu11",
                  "-ffp-contract=off")
-# Only the FMI functions leave the shared object; everything else, including symbols of the
-# linked static libraries, stays local so that several FMUs can live in one process.
-EXPORTS_MAP = "{\n  global: fmi2*;\n  local: *;\n};\n"
-LINK_FLAGS = ("-Wl,--version-script=exports.map", "-Wl,--exclude-libs,ALL")
+#: The FMI 2.0 Co-Simulation API, the only symbols a built shared object exports.
+FMI2_CS_FUNCTIONS = (
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate",
+    "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal",
+    "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal", "fmi2SetInteger",
+    "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
+    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate", "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
+    "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+)
+# Everything else, including the symbols of linked static libraries, stays local, so several
+# FMUs (and CasADi itself, with its own daqp) can live in one process without clashing.
+EXPORTS_MAP = ("{\n  global:\n" + "".join(f"    {name};\n" for name in FMI2_CS_FUNCTIONS)
+               + "  local: *;\n};\n")
+# -z defs: an unresolved symbol (e.g. a solver library missing from static_libraries) fails
+# the build here instead of the dlopen in somebody's simulation.
+LINK_FLAGS = ("-Wl,--version-script=exports.map", "-Wl,--exclude-libs,ALL", "-Wl,-z,defs")
 SYSTEM_LIBRARIES = ("-lm", "-lpthread")
 _GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -107,7 +123,7 @@ def _digest(parts: list[tuple[str, bytes]]) -> str:
 def _point_latest(out_dir: Path, model_name: str, target: Path) -> None:
     """Make ``out_dir/<model_name>.fmu`` refer to ``target``, atomically."""
     stable = out_dir / f"{model_name}.fmu"
-    tmp = out_dir / f".{model_name}.fmu.{os.getpid()}.tmp"
+    tmp = out_dir / f".{model_name}.fmu.{os.getpid()}.{threading.get_ident()}.tmp"
     if tmp.is_symlink() or tmp.exists():
         tmp.unlink()
     try:
@@ -136,9 +152,16 @@ def _compile(build_dir: Path, library_paths: list[Path], output: Path) -> None:
     _compilations += 1
     result = subprocess.run(command, cwd=build_dir, capture_output=True, text=True)
     if result.returncode != 0:
+        hint = ""
+        missing = sorted(set(re.findall(r"undefined reference to `([^']+)'", result.stderr)))
+        if missing:
+            shipped = sorted(p.name[3:-2] for p in casadi_dir().glob("lib*.a"))
+            hint = (f"\nunresolved symbols {', '.join(missing[:8])}: the generated code calls a "
+                    f"solver library; add it to static_libraries (the casadi wheel ships "
+                    f"{', '.join(shipped)})")
         raise RuntimeError(
             f"compiling the FMU failed (exit {result.returncode}):\n  {' '.join(command)}\n"
-            f"{result.stderr.strip()}"
+            f"{result.stderr.strip()}{hint}"
         )
 
 

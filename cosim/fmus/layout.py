@@ -104,6 +104,8 @@ def make_layout(spec: FmuSpec) -> Layout:
     n_real = offset_states + len(spec.states)
     if spec.noise_size > 0:
         seed = int(spec.extra.get("seed", 0))
+        if not -(2**31) <= seed < 2**31:
+            raise ValueError(f"{spec.model_name}: extra['seed'] = {seed} does not fit fmi2Integer")
         add(SEED_NAME, "Integer", "parameter", "fixed", "exact", seed, "",
             "seed of the standard-normal noise generator", "built-in parameter")
     return Layout(tuple(variables), offset_parameters, offset_inputs, offset_outputs,

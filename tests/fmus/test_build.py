@@ -47,9 +47,8 @@ def exported_symbols(fmu_path, tmp_path) -> list[str]:
 
 
 def test_only_fmi2_functions_are_exported(built, tmp_path):
-    symbols = exported_symbols(built["demo_plant"], tmp_path)
-    assert len(symbols) == 34
-    assert all(s.startswith("fmi2") for s in symbols)
+    for name in ("demo_plant", "noise"):
+        assert sorted(exported_symbols(built[name], tmp_path)) == sorted(builder.FMI2_CS_FUNCTIONS)
 
 
 def test_model_description_declares_units_and_capabilities(built):

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+import subprocess
 import threading
+import zipfile
 
 import casadi
 import numpy as np
@@ -59,8 +62,20 @@ def run(slave, g: np.ndarray, first_step: int = 0) -> np.ndarray:
     return np.array(rows)
 
 
-def test_daqp_fmu_is_valid(qp_fmu):
+def test_daqp_fmu_is_valid_and_exports_only_fmi(qp_fmu, tmp_path):
     assert validate_fmu(str(qp_fmu)) == []
+    with zipfile.ZipFile(qp_fmu) as archive:
+        archive.extract("binaries/linux64/qp_block.so", tmp_path)
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries/linux64/qp_block.so")],
+                             capture_output=True, text=True, check=True).stdout.split()
+    assert not [s for s in symbols if "daqp" in s or "casadi" in s]
+
+
+def test_forgetting_the_solver_library_fails_the_build_with_a_hint(tmp_path):
+    spec = dataclasses.replace(qp_spec(), static_libraries=())
+    with pytest.raises(RuntimeError, match="add it to static_libraries"):
+        build_fmu(spec, tmp_path)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_fmu_matches_casadi_in_python(qp_fmu, slave_factory):

@@ -84,9 +84,9 @@ def test_demo_controller_is_a_saturated_pid(fmu_dir, slave_factory):
 
 
 def test_entry_points_name_the_demo_builders():
-    found = {ep.name: ep.load() for ep in entry_points(group="cosim.fmus")}
-    assert found["demo_plant"] is build_demo_plant
-    assert found["demo_controller"] is build_demo_controller
+    found = {ep.name: ep for ep in entry_points(group="cosim.fmus")}
+    assert found["demo_plant"].load() is build_demo_plant
+    assert found["demo_controller"].load() is build_demo_controller
 
 
 def test_unknown_options_are_named(fmu_dir):
