@@ -1,0 +1,108 @@
+"""The body as a native (in-process) co-simulation component.
+
+Scenarios name it ``native: body``. Structural choices are constructor options; the physical
+settings are parameters applied in :meth:`BodyComponent.setup`, as an FMU would take them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from components.body.plant import BodyPlant
+from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
+from cosim.component import Component, ComponentError, Variable
+
+#: Bump when the model's equations or outputs change.
+MODEL_VERSION = "1"
+
+
+class BodyComponent(Component):
+    """Planar 3-R human body (Exudyn), sitting on a chair, with the ports of ``docs/conventions.md``.
+
+    Parameters
+    ----------
+    foot_model : {"welded", "contact"}
+        ``welded``: feet fixed to the ground. ``contact``: a foot body with heel and toe
+        contacts that can slide and tip.
+    integrator : {"rk4", "generalized_alpha"}
+    internal_step_s : float, optional
+        Integrator step, s (default 1 ms welded, 0.25 ms contact).
+    table : {"de_leva", "winter"}
+        Anthropometric table.
+
+    Notes
+    -----
+    Until the first ``set_real`` of the torques, the inputs hold :attr:`static_torques`, which
+    keep the initial posture at rest.
+    """
+
+    kind = "native Python (Exudyn)"
+    notes = "runs in-process; needs exudyn"
+
+    def __init__(self, foot_model: str = "welded", integrator: str = "rk4", internal_step_s: float | None = None,
+                 table: str = "de_leva"):
+        self.options = dict(foot_model=foot_model, integrator=integrator, internal_step_s=internal_step_s, table=table)
+        variables = [Variable(n, "input", unit=u, start=0.0, description=d) for n, u, d in INPUTS]
+        variables += [Variable(n, "output", unit=u, start=0.0, description=d) for n, u, d in OUTPUTS]
+        variables += [Variable(p.name, "parameter", type=p.type, unit=p.unit, start=p.default,
+                               description=p.description, variability="fixed") for p in PARAMETERS]
+        self._variables = tuple(variables)
+        self._n_in, self._n_out = len(INPUTS), len(OUTPUTS)
+        self._values = np.array([float(v.start) for v in variables])
+        self.plant: BodyPlant | None = None
+
+    @property
+    def variables(self) -> Sequence[Variable]:
+        return self._variables
+
+    @property
+    def static_torques(self) -> np.ndarray:
+        """(3,) N m holding the initial posture (after :meth:`setup`)."""
+        return self._require_plant().static_torques
+
+    def _require_plant(self) -> BodyPlant:
+        if self.plant is None:
+            raise ComponentError("body: call setup() first")
+        return self.plant
+
+    def setup(self, start_time: float, parameters: Mapping[str, float | int | bool]) -> None:
+        try:
+            self.plant = BodyPlant(parameters, start_time=start_time, **self.options)
+        except ValueError as error:
+            raise ValueError(f"body: {error}") from None
+        first_parameter = self._n_in + self._n_out
+        for i, p in enumerate(PARAMETERS):
+            self._values[first_parameter + i] = float(self.plant.parameters[p.name])
+        self._values[:self._n_in] = self.plant.static_torques
+        self._values[self._n_in:first_parameter] = self.plant.outputs
+
+    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
+        references = np.asarray(references)
+        if np.any((references < 0) | (references >= self._n_in)):
+            bad = [self._variables[r].name for r in references if not 0 <= r < self._n_in]
+            raise ComponentError(f"body: only the torques can be set during simulation (not {', '.join(bad)})")
+        self._values[references] = values
+
+    def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
+        out[:] = self._values[references]
+
+    def do_step(self, time: float, step: float) -> None:
+        plant = self._require_plant()
+        tau = self._values[:self._n_in]
+        if not np.all(np.isfinite(tau)):
+            raise ComponentError(f"body: non-finite joint torques at t={time:.6f} s: {tau}")
+        try:
+            plant.step(tau, time + step)
+        except (RuntimeError, FloatingPointError) as error:
+            raise ComponentError(f"body: {error}") from error
+        self._values[self._n_in:self._n_in + self._n_out] = plant.outputs
+
+    def terminate(self) -> None:
+        self.plant = None
+
+    def fingerprint(self) -> str:
+        text = f"body v{MODEL_VERSION} {sorted(self.options.items())!r}"
+        return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,132 @@
+"""The body as an FMI 2.0 co-simulation FMU, built with pythonfmu.
+
+The FMU wraps the same :class:`components.body.plant.BodyPlant` as the native component and
+carries its Python sources in ``resources/``. It runs Python inside: it loads only in a host
+where a Python interpreter with **exudyn, numpy and scipy** is available (pythonfmu's loader
+embeds that interpreter), e.g. fmpy in this project's environment. It is not a standalone
+binary FMU.
+
+Build it with :func:`build_body_fmu` (entry point ``cosim.fmus: body``). Structural options
+(foot model, integrator, internal step, table) are fixed at build time; the physical settings
+are FMU parameters with the defaults of :data:`components.body.ports.PARAMETERS`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
+
+#: Read from the FMU's resources: the structural options chosen at build time.
+OPTIONS_FILE = "body_fmu_options.json"
+_SLAVE_MODULE = "sts_body"
+_SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "exudyn_model.py", "ports.py", "plant.py")
+_OPTION_NAMES = ("foot_model", "integrator", "internal_step_s", "table")
+
+
+class StsBody(Fmi2Slave):
+    """Planar 3-R human body on a chair (Exudyn), ports of ``docs/conventions.md``."""
+
+    author = "sts-cosim"
+    description = "Planar 3-R human body sitting on a chair (Exudyn, needs a Python host with exudyn)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.options = {}
+        if self.resources is not None and (Path(self.resources) / OPTIONS_FILE).exists():
+            self.options = json.loads((Path(self.resources) / OPTIONS_FILE).read_text())
+        self.plant = None
+        self._outputs = [0.0] * len(OUTPUTS)
+        for name, _, text in INPUTS:
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.input, description=text))
+        for i, (name, _, text) in enumerate(OUTPUTS):
+            self.register_variable(Real(name, causality=Fmi2Causality.output, description=text,
+                                        getter=lambda i=i: self._outputs[i]))
+        for p in PARAMETERS:
+            setattr(self, p.name, p.default)
+            kind = Boolean if p.type == "Boolean" else Real
+            self.register_variable(kind(p.name, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.fixed, description=p.description))
+
+    def exit_initialization_mode(self):
+        from components.body.plant import BodyPlant
+
+        parameters = {p.name: getattr(self, p.name) for p in PARAMETERS}
+        self.plant = BodyPlant(parameters, start_time=getattr(self, "_start_time", 0.0), **self.options)
+        # As in the native component: until the master sets them, the torques hold the posture.
+        for (name, _, _), tau in zip(INPUTS, self.plant.static_torques):
+            setattr(self, name, float(tau))
+        self._outputs = self.plant.outputs.tolist()
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._start_time = float(start_time)
+
+    def do_step(self, current_time, step_size):
+        tau = [getattr(self, name) for name, _, _ in INPUTS]
+        try:
+            self.plant.step(tau, current_time + step_size)
+        except (RuntimeError, FloatingPointError) as error:
+            self.log(f"body: {error}")
+            return False
+        self._outputs = self.plant.outputs.tolist()
+        return True
+
+
+def _source_hash(options: dict) -> str:
+    here = Path(__file__).parent
+    digest = hashlib.sha256(json.dumps(options, sort_keys=True).encode())
+    for name in (*_SOURCES, "fmu.py"):
+        digest.update((here / name).read_bytes())
+    return digest.hexdigest()
+
+
+def build_body_fmu(out_dir: Path, **options) -> Path:
+    """Build ``body.fmu`` in ``out_dir`` (skipped when an FMU of the same sources exists).
+
+    Parameters
+    ----------
+    out_dir : Path
+        Destination folder.
+    **options
+        ``foot_model``, ``integrator``, ``internal_step_s``, ``table`` as for
+        :class:`components.body.component.BodyComponent`.
+
+    Returns
+    -------
+    Path
+        The FMU file.
+    """
+    unknown = sorted(set(options) - set(_OPTION_NAMES))
+    if unknown:
+        raise ValueError(f"unknown body FMU option(s) {', '.join(unknown)} (options: {', '.join(_OPTION_NAMES)})")
+    from pythonfmu.builder import FmuBuilder
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / "body.fmu"
+    stamp = out_dir / "body.fmu.sha256"
+    key = _source_hash(options)
+    if target.exists() and stamp.exists() and stamp.read_text().strip() == key:
+        return target
+    here = Path(__file__).parent
+    with tempfile.TemporaryDirectory(prefix="body_fmu_") as temp:
+        stage = Path(temp)
+        script = stage / f"{_SLAVE_MODULE}.py"
+        shutil.copy2(here / "fmu.py", script)
+        package = stage / "components"
+        (package / "body").mkdir(parents=True)
+        (package / "__init__.py").write_text("")
+        for name in _SOURCES:
+            shutil.copy2(here / name, package / "body" / name)
+        options_file = stage / OPTIONS_FILE
+        options_file.write_text(json.dumps(options, sort_keys=True))
+        built = FmuBuilder.build_FMU(script, dest=target, project_files=[package, options_file])
+    stamp.write_text(key)
+    return Path(built)
