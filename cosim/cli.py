@@ -75,10 +75,14 @@ def _print_summary(console, summary: dict) -> None:
         if isinstance(entry, dict) and "value" in entry:
             value, ref = entry["value"], entry.get("reference", "")
             unit = entry.get("unit", "")
+            verdict = {True: " [green]✓[/]", False: " [red]✗[/]"}.get(entry.get("in_range"), "")
         else:
-            value, ref, unit = entry, "", ""
-        text = f"{value:.4g}" if isinstance(value, float) else str(value)
-        table.add_row(key, f"{text} {unit}".strip(), str(ref))
+            value, ref, unit, verdict = entry, "", "", ""
+        if value is None:
+            text = "—"
+        else:
+            text = f"{value + 0.0:.4g} {unit}" if isinstance(value, float) else f"{value} {unit}"
+        table.add_row(key, text.strip(), f"{ref}{verdict}")
     console.print(table)
 
 

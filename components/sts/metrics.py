@@ -1,0 +1,152 @@
+"""Outcome metrics of a sit-to-stand run, each reported against its human reference range.
+
+Definitions (Schenkman et al., 1990, for the phases):
+
+- **movement onset**: first time the HAT's angular speed exceeds ``max(5°/s, 5 % of its
+  peak)``;
+- **seat-off**: first time the chair contact is released and stays released for 50 ms
+  (emerges from the controller, never scripted);
+- **stood up**: HAT, hip and knee within 10° of upright standing and CoM speed below
+  0.05 m/s, held for 0.5 s; **time to stand** is when that starts, measured from onset;
+- phases: *flexion-momentum* onset → seat-off; *momentum transfer* seat-off → maximal ankle
+  dorsiflexion; *extension* maximal dorsiflexion → stood up;
+- torques are reported **per leg** (the model lumps both legs) and per kg of body mass;
+  extensor senses: knee τ < 0, hip τ > 0, ankle plantar-flexor τ > 0 (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .signals import Rise, first_time
+
+UPRIGHT_TOLERANCE_RAD = math.radians(10.0)
+STILL_COM_SPEED_M_S = 0.05
+HOLD_S = 0.5
+SEAT_OFF_HOLD_S = 0.05
+
+#: Human reference ranges (healthy adults, self-selected speed) the metrics are held against.
+REFERENCES = {
+    "rise_time_s": (1.2, 3.0, "1.2–3.0 s (reported 1.6 ± 0.3; 1.7–2.3)"),
+    "seat_off_fraction": (0.20, 0.50, "20–50 % of the movement"),
+    "peak_vertical_force_bw": (1.0, 1.6, "1.0–1.6 body weights"),
+    "peak_hip_extensor_torque_nm_per_kg": (0.7, 1.5, "≈ 1 N·m/kg per leg (≥ 0.7 reported)"),
+    "peak_knee_extensor_torque_nm_per_kg": (0.9, 1.5, "≈ 1 N·m/kg per leg (≥ 0.9 reported)"),
+}
+
+
+def metric(value, unit: str = "", key: str | None = None) -> dict:
+    """A summary entry: value, unit and, when known, the reference range and a verdict."""
+    entry = {"value": _plain(value), "unit": unit}
+    if key in REFERENCES:
+        low, high, text = REFERENCES[key]
+        entry["reference"] = text
+        entry["in_range"] = None if value is None else bool(low <= value <= high)
+    return entry
+
+
+def _plain(value):
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def seat_off_time(rise: Rise) -> float | None:
+    seated_at_start = rise.chair_contact[0] > 0.5
+    if not seated_at_start:
+        return None
+    return first_time(rise.time, rise.chair_contact < 0.5, SEAT_OFF_HOLD_S)
+
+
+def onset_time(rise: Rise) -> float | None:
+    speed = np.abs(rise.hat_rate)
+    threshold = max(math.radians(5.0), 0.05 * float(speed.max(initial=0.0)))
+    return first_time(rise.time, speed > threshold)
+
+
+def standing_mask(rise: Rise) -> np.ndarray:
+    """Samples where HAT, hip and knee are within 10° of upright and the CoM is still."""
+    upright = (
+        (np.abs(rise.hat_angle) < UPRIGHT_TOLERANCE_RAD)
+        & (np.abs(rise.q[:, 2]) < UPRIGHT_TOLERANCE_RAD)
+        & (np.abs(rise.q[:, 1]) < UPRIGHT_TOLERANCE_RAD)
+    )
+    return upright & (np.hypot(rise.com_v[:, 0], rise.com_v[:, 1]) < STILL_COM_SPEED_M_S)
+
+
+def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: dict[str, np.ndarray] | None = None) -> dict:
+    """All outcome metrics of ``rise`` as ``{name: {"value", "unit", "reference"?, "in_range"?}}``.
+
+    ``plate`` holds the force plate's recorded outputs (``force_x``, ``force_y``,
+    ``moment_z_ankle``, ``cop_x``, ``cop_valid``) when a plate was simulated; ``controller``
+    its diagnostics (``qp_failures``, ``task*_error``...), when present.
+    """
+    t = rise.time
+    params = rise.params
+    mass = params.mass_kg
+    onset = onset_time(rise)
+    seat_off = seat_off_time(rise)
+    stand_at = first_time(t, standing_mask(rise), HOLD_S)
+    stood = stand_at is not None and (seat_off is not None or rise.chair_contact[0] < 0.5)
+    rise_time = (stand_at - onset) if (stood and onset is not None and stand_at > onset) else None
+    fraction = ((seat_off - onset) / rise_time) if (rise_time and seat_off is not None) else None
+
+    after = t >= seat_off if seat_off is not None else np.zeros_like(t, dtype=bool)
+    max_dorsiflexion_at = None
+    if seat_off is not None:
+        window = after & ((t <= stand_at) if stand_at is not None else True)
+        if window.any():
+            max_dorsiflexion_at = float(t[window][np.argmin(rise.q[window, 0])])
+
+    per_leg = 2.0 * mass
+    knee_ext = float(np.max(-rise.tau[:, 1])) / per_leg
+    hip_ext = float(np.max(rise.tau[:, 2])) / per_leg
+    ankle_pf = float(np.max(rise.tau[:, 0])) / per_leg
+
+    measured = plate["force_y"] if plate is not None else rise.ground[:, 1] + rise.chair[:, 1]
+    peak_force_bw = float(np.max(measured)) / rise.weight_n
+
+    heel, toe = params.heel_x_m, params.toe_x_m
+    cop = plate["cop_x"] if plate is not None else rise.cop_x
+    cop_valid = (plate["cop_valid"] if plate is not None else rise.cop_valid) > 0.5
+    margin_mask = after & cop_valid
+    cop_margin = float(np.min(np.minimum(cop[margin_mask] - heel, toe - cop[margin_mask]))) if margin_mask.any() else None
+
+    computed = rise.inertial_minus_gravity()
+    contact_sum = rise.ground + rise.chair
+    summary = {
+        "stood_up": metric(stood),
+        "movement_onset_s": metric(onset, "s"),
+        "seat_off_s": metric(seat_off, "s"),
+        "time_to_stand_s": metric(stand_at, "s"),
+        "rise_time_s": metric(rise_time, "s", "rise_time_s"),
+        "seat_off_fraction": metric(fraction, "", "seat_off_fraction"),
+        "phase_flexion_momentum_s": metric(None if None in (onset, seat_off) else seat_off - onset, "s"),
+        "phase_momentum_transfer_s": metric(None if None in (seat_off, max_dorsiflexion_at) else max_dorsiflexion_at - seat_off, "s"),
+        "phase_extension_s": metric(None if None in (max_dorsiflexion_at, stand_at) else stand_at - max_dorsiflexion_at, "s"),
+        "peak_vertical_force_bw": metric(peak_force_bw, "BW", "peak_vertical_force_bw"),
+        "peak_hip_extensor_torque_nm_per_kg": metric(hip_ext, "N.m/kg", "peak_hip_extensor_torque_nm_per_kg"),
+        "peak_knee_extensor_torque_nm_per_kg": metric(knee_ext, "N.m/kg", "peak_knee_extensor_torque_nm_per_kg"),
+        "peak_ankle_plantarflexor_torque_nm_per_kg": metric(ankle_pf, "N.m/kg"),
+        "peak_trunk_flexion_deg": metric(math.degrees(float(np.max(-rise.hat_angle))), "deg"),
+        "com_horizontal_travel_m": metric(float(np.ptp(rise.com[:, 0])), "m"),
+        "min_cop_margin_after_seat_off_m": metric(cop_margin, "m"),
+        "newton_euler_residual_bw": metric(float(np.max(np.abs(contact_sum[:, :2] - computed[:, :2]))) / rise.weight_n, "BW"),
+    }
+    if plate is not None:
+        lag_free = np.max(np.abs(plate["force_y"] - computed[:, 1])) / rise.weight_n
+        summary["plate_minus_computed_force_bw"] = metric(float(lag_free), "BW")
+    if controller:
+        if "qp_failures" in controller:
+            summary["qp_failures"] = metric(int(np.max(controller["qp_failures"])))
+        for name, values in controller.items():
+            if name.endswith("_error"):
+                summary[f"rms_{name}"] = metric(float(np.sqrt(np.mean(np.square(values)))))
+    return summary
