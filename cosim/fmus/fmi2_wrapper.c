@@ -444,6 +444,8 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     }
     memcpy(s->r + OFF_Y, m->y_tmp, sizeof(double) * N_Y);
     s->mode = MODE_STEP;
+    LOG_INFO(m, "%s: initialised at t_start = %.17g s, sample_period_s = %.17g s, seed = %d",
+             MODEL_NAME, s->t_start, ts, (int)s->seed);
     return fmi2OK;
 }
 
@@ -752,6 +754,12 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         return fmi2Error;
     }
     ts = s->r[VR_SAMPLE_PERIOD];
+    if (fabs(currentCommunicationPoint - s->time) > 1e-9 * ts) {
+        /* Legal after fmi2SetFMUstate; otherwise usually a master bug. Samples are counted,
+         * so skipped ones are still processed and none is processed twice. */
+        LOG_INFO(m, "%s: fmi2DoStep from t = %.17g s, the last step ended at %.17g s",
+                 MODEL_NAME, currentCommunicationPoint, s->time);
+    }
     /* Samples within this fraction of Ts of t + h are rounding noise of t + h: they belong
      * to the next communication step. */
     tolerance = 1e-9 * ts;

@@ -57,6 +57,12 @@ def model_description_xml(spec: FmuSpec, layout: Layout, guid: str) -> bytes:
                 "BaseUnit",
                 {k: str(e) for k, e in sorted(BASE_UNIT_EXPONENTS[unit].items())},
             )
+    # Element order is fixed by the FMI 2.0 schema.
+    categories = ET.SubElement(root, "LogCategories")
+    ET.SubElement(categories, "Category", {"name": "logStatusError",
+                                           "description": "errors, always reported"})
+    ET.SubElement(categories, "Category", {"name": "logAll",
+                                           "description": "initialisation and step information"})
     ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stepSize": _number(spec.sample_period_s)})
 
     model_variables = ET.SubElement(root, "ModelVariables")

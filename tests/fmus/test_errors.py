@@ -150,3 +150,10 @@ def test_inconsistent_specs_are_rejected_when_building(fmu_dir):
         build_fmu(FmuSpec("bad_noise", step, noise_size=1, **good), fmu_dir)
     with pytest.raises(ValueError, match="static library 'nosuchlib' not found"):
         build_fmu(FmuSpec("bad_lib", step, static_libraries=("nosuchlib",), **good), fmu_dir)
+
+
+def test_debug_logging_reports_initialisation(probe_fmu, slave_factory):
+    slave = slave_factory(probe_fmu)
+    slave.fmu.setDebugLogging(True, [])
+    slave.initialize(start_time=1.0)
+    assert "probe: initialised at t_start = 1 s, sample_period_s = 0.10000000000000001 s" in slave.messages[-1]

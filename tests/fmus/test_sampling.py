@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
+import casadi
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from cosim.fmus import build_fmu
+from cosim.fmus import FmuSpec, Port, build_fmu
 from cosim.fmus.library import gain_spec, sampled_integrator_spec
 
 from fmu_harness import TS
@@ -120,3 +121,34 @@ def test_simulate_fmu_with_output_interval_smaller_and_not_a_multiple(fmu_dir):
                 x = x + ts * 2.0
             expected.append(x)
         np.testing.assert_array_equal(result["y"], expected)
+
+
+@pytest.fixture(scope="module")
+def offset_fmu(fmu_dir):
+    """``x_0 = offset + u_0`` from ``initial_state``; then ``x_{k+1} = x_k + u_k``, ``y_k = x_k``."""
+    x, u, p, t = (casadi.SX.sym(n) for n in ("x", "u", "offset", "t"))
+    step = casadi.Function("accumulate", [x, u, p, t], [x + u, x])
+    initial_state = casadi.Function("start", [p, u], [p + u])
+    spec = FmuSpec("offset", step, inputs=(Port("u"),), outputs=(Port("y"),),
+                   parameters=(Port("offset", start=10.0),), states=(Port("x"),),
+                   initial_state=initial_state, sample_period_s=TS)
+    return build_fmu(spec, fmu_dir)
+
+
+def test_initial_state_is_computed_from_parameters_and_inputs(offset_fmu, slave_factory):
+    slave = slave_factory(offset_fmu)
+    slave.initialize(offset=2.0, u=0.5)
+    assert slave.get("x", "y") == [2.5, 2.5]
+    slave.fmu.doStep(0.0, 2 * TS)
+    assert slave.get("x", "y") == [3.5, 3.0]
+    slave.fmu.reset()
+    slave.initialize()
+    assert slave.get("x", "y") == [10.0, 10.0]
+
+
+def test_model_description_leaves_a_computed_initial_state_without_start(offset_fmu):
+    from fmpy import read_model_description
+
+    variables = {v.name: v for v in read_model_description(str(offset_fmu)).modelVariables}
+    assert variables["x"].initial == "calculated" and variables["x"].start is None
+    assert variables["offset"].start == "10.0"
