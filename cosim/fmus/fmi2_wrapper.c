@@ -164,6 +164,34 @@ static int all_finite(const double *v, int n) {
     return 1;
 }
 
+/* Names for error messages: which result went non-finite, and whether an argument did. */
+static const char *first_non_finite_name(const double *x_next, const double *y) {
+    int i;
+    for (i = 0; i < N_Y; ++i)
+        if (!isfinite(y[i])) return REAL_NAMES[OFF_Y + i];
+    for (i = 0; i < N_X; ++i)
+        if (!isfinite(x_next[i])) return REAL_NAMES[OFF_X + i];
+    return "?";
+}
+
+static double first_non_finite_value(const double *x_next, const double *y) {
+    int i;
+    for (i = 0; i < N_Y; ++i)
+        if (!isfinite(y[i])) return y[i];
+    for (i = 0; i < N_X; ++i)
+        if (!isfinite(x_next[i])) return x_next[i];
+    return 0.0;
+}
+
+static const char *first_non_finite_argument(const Instance *m) {
+    int i;
+    for (i = OFF_P; i < OFF_Y; ++i)
+        if (!isfinite(m->st.r[i])) return REAL_NAMES[i];
+    for (i = OFF_X; i < N_REAL; ++i)
+        if (!isfinite(m->st.r[i])) return REAL_NAMES[i];
+    return "none";
+}
+
 /* step(x, u, p, t, w) -> (x_next, y) into m->x_next and y. */
 static fmi2Status eval_step(Instance *m, double t_k, const double *noise, double *y) {
     double t = t_k;
@@ -190,8 +218,10 @@ static fmi2Status eval_step(Instance *m, double t_k, const double *noise, double
         return fmi2Error;
     }
     if (!all_finite(m->x_next, N_X) || !all_finite(y, N_Y)) {
-        LOG_ERROR(m, "%s: step function produced a non-finite state or output at t = %.17g s",
-                  MODEL_NAME, t_k);
+        LOG_ERROR(m, "%s: step function produced a non-finite state or output at t = %.17g s "
+                  "(%s = %g; first non-finite input or parameter: %s)",
+                  MODEL_NAME, t_k, first_non_finite_name(m->x_next, y),
+                  first_non_finite_value(m->x_next, y), first_non_finite_argument(m));
         return fmi2Error;
     }
     return fmi2OK;

@@ -103,10 +103,20 @@ def test_nan_from_the_function_is_an_error_not_a_value(square_root_fmu, slave_fa
     with pytest.raises(FMICallException) as error:
         slave.fmu.doStep(TS, TS)
     assert error.value.status == FMI2_ERROR
-    assert "non-finite state or output at t = 0.10000000000000001 s" in slave.messages[-1]
+    assert ("non-finite state or output at t = 0.10000000000000001 s (y = -nan; first "
+            "non-finite input or parameter: none)") in slave.messages[-1]
     assert slave.get("y") == [1.0]  # the failed sample was not committed
     with pytest.raises(FMICallException):
         slave.fmu.doStep(2 * TS, TS)
+
+
+def test_a_nan_input_is_named_in_the_message(square_root_fmu, slave_factory):
+    slave = slave_factory(square_root_fmu)
+    slave.initialize()
+    slave.set(u=float("nan"))
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0, TS)
+    assert "first non-finite input or parameter: u)" in slave.messages[-1]
 
 
 def test_nan_at_initialisation_is_an_error(square_root_fmu, slave_factory):
