@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-
-import pytest
 import zipfile
 from pathlib import Path
+
+import pytest
 
 from cosim.cli import main
 
