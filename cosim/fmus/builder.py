@@ -165,6 +165,14 @@ def _compile(build_dir: Path, library_paths: list[Path], output: Path) -> None:
         )
 
 
+def _add_to_zip(archive: zipfile.ZipFile, name: str, content: bytes, executable: bool = False) -> None:
+    """Add with a fixed time stamp, so equal inputs give byte-identical FMUs."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    archive.writestr(info, content)
+
+
 def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
     """Build (or fetch from the cache) the FMU for ``spec``.
 
@@ -229,8 +237,9 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         _compile(build_dir, library_paths, binary)
         archive = build_dir / "model.fmu"
         with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model_description_xml(spec, layout, guid))
-            fmu.write(binary, f"binaries/linux64/{spec.model_name}.so")
+            _add_to_zip(fmu, "modelDescription.xml", model_description_xml(spec, layout, guid))
+            _add_to_zip(fmu, f"binaries/linux64/{spec.model_name}.so", binary.read_bytes(),
+                        executable=True)
         os.replace(archive, target)
     _point_latest(out_dir, spec.model_name, target)
     return target

@@ -117,3 +117,10 @@ def test_default_directory_follows_the_environment(monkeypatch, tmp_path):
     assert default_fmu_dir() == tmp_path / "here"
     monkeypatch.delenv("STS_COSIM_FMU_DIR")
     assert default_fmu_dir().parts[-3:] == (".cache", "sts-cosim", "fmus")
+
+
+def test_builds_are_reproducible_byte_for_byte(tmp_path):
+    first = build_fmu(noise_spec("reproducible"), tmp_path / "a")
+    second = build_fmu(noise_spec("reproducible"), tmp_path / "b")
+    assert first.name == second.name
+    assert first.read_bytes() == second.read_bytes()

@@ -103,8 +103,9 @@ def test_nan_from_the_function_is_an_error_not_a_value(square_root_fmu, slave_fa
     with pytest.raises(FMICallException) as error:
         slave.fmu.doStep(TS, TS)
     assert error.value.status == FMI2_ERROR
-    assert ("non-finite state or output at t = 0.10000000000000001 s (y = -nan; first "
-            "non-finite input or parameter: none)") in slave.messages[-1]
+    # glibc prints the sign of the NaN from sqrt(-1), which depends on the CPU
+    assert ("non-finite state or output at t = 0.10000000000000001 s (y = nan; first "
+            "non-finite input or parameter: none)") in slave.messages[-1].replace("-nan", "nan")
     assert slave.get("y") == [1.0]  # the failed sample was not committed
     with pytest.raises(FMICallException):
         slave.fmu.doStep(2 * TS, TS)
