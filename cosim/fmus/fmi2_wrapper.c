@@ -76,6 +76,7 @@ typedef struct {
     double x_next[N_X_ALLOC];
     double y_tmp[N_Y_ALLOC];
     double noise[N_W_ALLOC];
+    ModelState scratch_state; /* validation buffer of fmi2DeSerializeFMUstate */
 } Instance;
 
 static pthread_mutex_t casadi_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -707,16 +708,20 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c,
                   sizeof(ModelState));
         return fmi2Error;
     }
-    copy = (ModelState *)*FMUstate;
-    if (copy == NULL) copy = (ModelState *)m->cb->allocateMemory(1, sizeof(ModelState));
-    if (copy == NULL) return fmi2Error;
-    memcpy(copy, serializedState, sizeof(ModelState));
-    if (!state_is_valid(copy)) {
+    /* Check a copy first: a rejected call must not spoil a state passed in for reuse. */
+    memcpy(&m->scratch_state, serializedState, sizeof(ModelState));
+    if (!state_is_valid(&m->scratch_state)) {
         LOG_ERROR(m, "%s: fmi2DeSerializeFMUstate: bytes are not a state of this FMU",
                   MODEL_NAME);
-        if (*FMUstate == NULL) m->cb->freeMemory(copy);
         return fmi2Error;
     }
+    copy = (ModelState *)*FMUstate;
+    if (copy == NULL) copy = (ModelState *)m->cb->allocateMemory(1, sizeof(ModelState));
+    if (copy == NULL) {
+        LOG_ERROR(m, "%s: out of memory in fmi2DeSerializeFMUstate", MODEL_NAME);
+        return fmi2Error;
+    }
+    *copy = m->scratch_state;
     *FMUstate = copy;
     return fmi2OK;
 }

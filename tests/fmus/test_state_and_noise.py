@@ -57,6 +57,12 @@ def test_bytes_that_are_not_a_state_of_this_fmu_are_rejected(noise_fmu, probe_fm
     with pytest.raises(FMICallException):
         noise.fmu.deSerializeFMUstate(serialised[:-1])
     assert "expected" in noise.messages[-1]
+    # a state handed in for reuse survives a rejected call
+    kept = noise.fmu.getFMUstate()
+    with pytest.raises(FMICallException):
+        noise.fmu.deSerializeFMUstate(b"\0" * len(serialised), kept)
+    assert noise.fmu.serializeFMUstate(kept) == serialised
+    noise.fmu.freeFMUstate(kept)
     # Same size as a probe state, but the GUID inside says it belongs to another FMU.
     probe = slave_factory(probe_fmu)
     with pytest.raises(FMICallException):
