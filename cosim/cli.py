@@ -161,6 +161,21 @@ def cmd_build(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_export(args) -> int:
+    from .export import export_osp
+    from .scenario import load_scenario
+    from .system import assemble
+
+    scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    system = assemble(scenario, base_dir, args.scenario)
+    try:
+        path = export_osp(system, Path(args.out))
+    finally:
+        system.close()
+    _console(args.quiet).print(f"written: {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -182,6 +197,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("fmu")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_validate)
+
+    p = verbs.add_parser("export", help="write the system as an OSP system structure (for libcosim)")
+    p.add_argument("scenario")
+    p.add_argument("--out", required=True, help="folder for OspSystemStructure.xml and the FMUs")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_export)
 
     p = verbs.add_parser("build", help="build the project's FMUs (cached)")
     p.add_argument("names", nargs="*", help="FMUs to build (default: all)")

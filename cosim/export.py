@@ -1,0 +1,72 @@
+"""Export a scenario to the Open Simulation Platform's ``OspSystemStructure.xml``.
+
+So the very same FMUs and connections can run in libcosim (or any OSP tool). Only what both
+masters share is exported: FMU components, parameters and constant inputs as initial values,
+per-component step sizes, and plain connections. Link latencies and impairments have no
+counterpart there; a scenario that uses them, or native components, is refused with the key.
+"""
+
+from __future__ import annotations
+
+import shutil
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from .errors import ScenarioError
+from .system import System
+
+NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+
+
+def export_osp(system: System, out_dir: Path) -> Path:
+    """Write ``out_dir/OspSystemStructure.xml`` and copy the FMUs beside it; returns the file."""
+    scenario, source = system.scenario, system.source
+    if scenario.algorithm != "jacobi":
+        raise ScenarioError(source, "algorithm", "only the Jacobi scheme has a libcosim counterpart (fixedStep)")
+    for name in system.components:
+        if name not in system.fmu_paths:
+            raise ScenarioError(source, f"components.{name}", "a native component cannot be exported (FMUs only)")
+    for link in system.links:
+        spec = link.spec
+        impaired = {"latency_s": spec.latency_s, "jitter_s": spec.jitter_s, "loss_probability": spec.loss_probability,
+                    "noise_std": spec.noise_std, "quantization": spec.quantization}
+        for key, value in impaired.items():
+            if value:
+                raise ScenarioError(source, f"links.{link.name}.{key}", "link impairments cannot be exported (libcosim has no link model)")
+        if spec.saturation is not None:
+            raise ScenarioError(source, f"links.{link.name}.saturation", "link impairments cannot be exported")
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ET.register_namespace("", NAMESPACE)
+    root = ET.Element(f"{{{NAMESPACE}}}OspSystemStructure", version="0.1")
+    ET.SubElement(root, f"{{{NAMESPACE}}}StartTime").text = repr(float(scenario.start_s))
+    ET.SubElement(root, f"{{{NAMESPACE}}}BaseStepSize").text = repr(float(scenario.step_s))
+    ET.SubElement(root, f"{{{NAMESPACE}}}Algorithm").text = "fixedStep"
+    simulators = ET.SubElement(root, f"{{{NAMESPACE}}}Simulators")
+    for name, component in system.components.items():
+        fmu = system.fmu_paths[name]
+        target = out_dir / f"{name}.fmu"
+        shutil.copyfile(fmu, target)
+        element = ET.SubElement(simulators, f"{{{NAMESPACE}}}Simulator", name=name, source=target.name,
+                                stepSize=repr(float(scenario.period_of(name))))
+        spec = scenario.components[name]
+        values = {**spec.parameters, **spec.inputs}
+        if values:
+            initial = ET.SubElement(element, f"{{{NAMESPACE}}}InitialValues")
+            types = {v.name: v.type for v in component.variables}
+            for variable, value in values.items():
+                entry = ET.SubElement(initial, f"{{{NAMESPACE}}}InitialValue", variable=variable)
+                kind = types[variable]
+                text = str(bool(value)).lower() if kind == "Boolean" else (str(int(value)) if kind == "Integer" else repr(float(value)))
+                ET.SubElement(entry, f"{{{NAMESPACE}}}{kind}", value=text)
+    connections = ET.SubElement(root, f"{{{NAMESPACE}}}Connections")
+    for link in system.links:
+        for source_var, target_var in zip(link.source_vars, link.target_vars):
+            connection = ET.SubElement(connections, f"{{{NAMESPACE}}}VariableConnection")
+            ET.SubElement(connection, f"{{{NAMESPACE}}}Variable", simulator=link.source, name=source_var)
+            ET.SubElement(connection, f"{{{NAMESPACE}}}Variable", simulator=link.target, name=target_var)
+    ET.indent(root)
+    path = out_dir / "OspSystemStructure.xml"
+    ET.ElementTree(root).write(path, xml_declaration=True, encoding="utf-8")
+    return path
