@@ -1,0 +1,126 @@
+"""Tunable parameters of the QP controller: names, units, defaults and validity rules.
+
+One table feeds the CasADi law (the order of the parameter vector ``p``), the FMU's parameter
+ports and the validity check evaluated at initialisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from cosim.fmus.spec import Port
+
+VARIANT_DEFAULT = 0.0
+VARIANT_PAPER = 1.0
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One scalar parameter and the open/closed interval of its valid values.
+
+    ``lower_strict`` makes the lower bound exclusive (``value > lower``).
+    """
+
+    name: str
+    unit: str
+    default: float
+    description: str
+    lower: float = float("-inf")
+    lower_strict: bool = False
+    upper: float = float("inf")
+
+    def port(self, default: float | None = None) -> Port:
+        """The FMU parameter port, with ``default`` overriding the table's start value."""
+        start = self.default if default is None else float(default)
+        return Port(self.name, self.unit, start, self.description)
+
+    def rule(self) -> str:
+        """Human-readable validity rule, e.g. ``"> 0"``."""
+        parts = []
+        if self.lower > float("-inf"):
+            parts.append(f"{'>' if self.lower_strict else '>='} {self.lower:g}")
+        if self.upper < float("inf"):
+            parts.append(f"<= {self.upper:g}")
+        return " and ".join(parts) or "any value"
+
+
+#: The QP controller's parameters, in the order of the vector ``p``.
+QP_PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("variant", "", VARIANT_DEFAULT,
+              "0: default law (with the additions needed to rise), 1: paper-faithful law", 0.0, False, 1.0),
+    Parameter("momentum_amplitude", "", 0.02,
+              "sigmoid amplitude of the desired rate of angular momentum at the CoM, in body weight x height", 0.0),
+    Parameter("momentum_onset_s", "s", 0.2, "start of the sigmoid (time since the first sample)", 0.0),
+    Parameter("momentum_duration_s", "s", 0.4, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
+    Parameter("momentum_damping_per_s", "1/s", 4.0,
+              "after seat-off (default law): desired rate of angular momentum = -gain x momentum", 0.0),
+    Parameter("head_kp_per_s2", "", 12.0, "head height task stiffness", 0.0),
+    Parameter("head_kd_per_s", "1/s", 7.0, "head height task damping", 0.0),
+    Parameter("head_target_height_m", "m", 1.70, "standing head height the head task goes to", 0.0, True),
+    Parameter("head_rise_duration_s", "s", 1.4,
+              "default law: minimum-jerk head reference from seat-off to standing height", 0.0, True),
+    Parameter("posture_kp_per_s2", "", 16.0, "joint posture task stiffness toward upright standing", 0.0),
+    Parameter("posture_kd_per_s", "1/s", 8.0, "joint posture task damping", 0.0),
+    Parameter("posture_weight", "", 1.0, "weight of the posture task (default law)", 0.0),
+    Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs), symmetric", 0.0, True),
+    Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs), symmetric", 0.0, True),
+    Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs), symmetric", 0.0, True),
+    Parameter("seat_friction", "", 0.6, "hip-chair Coulomb friction coefficient", 0.0, True),
+    Parameter("foot_friction", "", 0.8, "foot-ground Coulomb friction coefficient (default law)", 0.0, True),
+    Parameter("seat_release_force_n", "N", 1.0,
+              "default law: the seat contact is released once the planned normal force falls below this", 0.0),
+    Parameter("seat_force_weight", "", 1e-3,
+              "default law: weight of the minimum-seat-force term that picks the internal force", 0.0),
+    Parameter("momentum_weight_seated", "", 1e3,
+              "default law: weight of the angular momentum task until seat-off (dominant)", 0.0, True),
+    Parameter("momentum_weight_standing", "", 0.05,
+              "default law: weight of the angular momentum task after seat-off (relaxed)", 0.0),
+    Parameter("strict_after_seat_off", "", 0.0,
+              "default law after seat-off: 1 keeps task 1 strictly dominant (projection), "
+              "0 only weights it (relaxed)", 0.0, False, 1.0),
+    Parameter("viability_rate_per_s", "1/s", 5.0,
+              "default law: barrier rate keeping the extrapolated CoM between heel and toe", 0.0),
+    Parameter("contact_gap_m", "m", 0.005,
+              "paper law: the seat constraint applies while the seat point is within this of its start height", 0.0),
+    Parameter("max_joint_acceleration", "rad/s2", 100.0, "bound on every planned joint acceleration", 0.0, True),
+)
+
+PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}
+
+
+def parameter_ports(overrides: dict[str, float] | None = None) -> tuple[Port, ...]:
+    """FMU parameter ports in vector order; ``overrides`` sets build-time default values."""
+    overrides = dict(overrides or {})
+    unknown = set(overrides) - set(PARAMETER_INDEX)
+    if unknown:
+        raise ValueError(f"unknown controller parameter(s) {sorted(unknown)}; known: {sorted(PARAMETER_INDEX)}")
+    return tuple(p.port(overrides.get(p.name)) for p in QP_PARAMETERS)
+
+
+def default_vector(overrides: dict[str, float] | None = None) -> list[float]:
+    """The parameter vector ``p`` with defaults and ``overrides``."""
+    return [port.start for port in parameter_ports(overrides)]
+
+
+def validity_code(p: ca.MX | ca.SX, table: tuple[Parameter, ...] = QP_PARAMETERS):
+    """Symbolic error code: 0 if every parameter is valid, else 1 + index of the first bad one.
+
+    NaN fails every rule.
+    """
+    code = 0
+    for i in reversed(range(len(table))):
+        rule = table[i]
+        ok = p[i] > rule.lower if rule.lower_strict else p[i] >= rule.lower
+        ok = ca.logic_and(ok, p[i] <= rule.upper)
+        code = ca.if_else(ok, code, i + 1)
+    return code
+
+
+def describe_error(code: int, table: tuple[Parameter, ...] = QP_PARAMETERS) -> str:
+    """Message for a :func:`validity_code` value."""
+    if code == 0:
+        return "parameters valid"
+    rule = table[int(code) - 1]
+    return f"parameter {rule.name!r} must be {rule.rule()}"

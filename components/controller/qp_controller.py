@@ -1,0 +1,218 @@
+"""The QP controller as a sampled step ``(x, u, p, t) -> (x_next, y)`` and its FMU.
+
+The step builds the QP of :mod:`components.controller.qp_law` from the measured joint state,
+solves it with a CasADi conic plugin (``daqp`` by default, generated to C and linked against the
+``libdaqpstat.a`` of the casadi wheel; ``qrqp`` needs no library) and outputs the joint torques.
+A solve is accepted only if its solution is finite and satisfies every bound and row to a
+tolerance; otherwise the last accepted torques are held, ``qp_status`` is 1 for that sample and
+``qp_failures`` counts it. Nothing else ever leaves the controller.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+
+from components.body.anthropometrics import BodyParameters
+from components.body.symbolic import SymbolicBody
+from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, parameter_ports, validity_code
+from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
+from components.controller.qp_law import MEMORY, QpLaw
+from cosim.fmus.spec import FmuSpec, Port
+
+#: A solution may violate a bound or row by this much, relative to (1 + |bound|).
+FEASIBILITY_TOLERANCE = 1e-6
+#: A multiplier above this (absolute) counts its constraint as active.
+ACTIVE_MULTIPLIER = 1e-8
+_FINITE = 1e12
+
+STATES = (
+    Port("tau_last_ankle", "N.m", 0.0, "last accepted ankle torque"),
+    Port("tau_last_knee", "N.m", 0.0, "last accepted knee torque"),
+    Port("tau_last_hip", "N.m", 0.0, "last accepted hip torque"),
+    Port("failures", "", 0.0, "failed QP solves so far"),
+    Port("started", "", 0.0, "1 after the first sample"),
+    Port("start_time", "s", 0.0, "time of the first sample"),
+    Port("seated", "", 1.0, "1 while the seat contact is in the active set"),
+    Port("seat_height", "m", 0.0, "seat point height at the first sample"),
+    Port("seat_off_time", "s", 0.0, "time since start at seat release"),
+    Port("head_height_at_seat_off", "m", 0.0, "head height at seat release"),
+    Port("q_ankle_at_seat_off", "rad", 0.0, "posture at seat release"),
+    Port("q_knee_at_seat_off", "rad", 0.0, "posture at seat release"),
+    Port("q_hip_at_seat_off", "rad", 0.0, "posture at seat release"),
+    Port("head_velocity_at_seat_off", "m/s", 0.0, "head vertical velocity at seat release"),
+    Port("dq_ankle_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
+    Port("dq_knee_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
+    Port("dq_hip_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
+)
+#: Index of the law's memory (``qp_law.MEMORY``) inside the state.
+MEMORY_OFFSET = 6
+
+DIAGNOSTIC_OUTPUTS = (
+    Port("seat_normal_force", "N", 0.0, "planned hip-chair normal force on the subject"),
+    Port("seat_tangential_force", "N", 0.0, "planned hip-chair tangential force (+x) on the subject"),
+    Port("qp_status", "", 0.0, "0: solution accepted, 1: solve failed, last torques held"),
+    Port("qp_failures", "", 0.0, "failed solves since the start"),
+    Port("active_set_size", "", 0.0, "active constraints (bounds and rows, equalities included)"),
+    Port("momentum_rate_error", "N.m", 0.0, "planned minus desired rate of angular momentum at the CoM"),
+    Port("head_height_error", "m", 0.0, "head height minus its reference"),
+    Port("cop_x_planned", "m", 0.0, "centre of pressure of the planned ground force (0 if unloaded)"),
+    Port("extrapolated_com_x", "m", 0.0, "xi = x + vx/omega - L/(m z omega)"),
+    Port("seat_active", "", 1.0, "1 while the seat is in the active set (default law)"),
+    Port("time_since_start", "s", 0.0, "time since the first sample"),
+    Port("parameter_error", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
+)
+
+
+def _solver(law: QpLaw, name: str, options: dict | None):
+    sample = law.problem.sparsity_out
+    sparsity = {"h": sample(0), "a": sample(2)}
+    opts = {"error_on_fail": False}
+    if name == "daqp":
+        # The default primal tolerance lets rows be violated by ~1e-5 in their own units.
+        opts["daqp"] = {"primal_tol": 1e-10}
+    if name == "qrqp":
+        opts.update(print_iter=False, print_header=False, print_info=False)
+    opts.update(options or {})
+    return ca.conic("qp_solver", name, sparsity, opts)
+
+
+def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | None = None) -> ca.Function:
+    """The controller step ``(x, u, p, t) -> (x_next, y)``.
+
+    Parameters
+    ----------
+    body : SymbolicBody
+        The controller's internal body model.
+    solver : {"daqp", "qrqp"}
+        CasADi conic plugin.
+    solver_options : dict, optional
+        Extra plugin options.
+
+    Returns
+    -------
+    casadi.Function
+        ``x`` (10,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
+        :data:`~components.controller.parameters.QP_PARAMETERS`, ``t`` s; ``y`` = torques (3,)
+        N·m followed by :data:`DIAGNOSTIC_OUTPUTS`.
+    """
+    law = QpLaw(body)
+    qp = _solver(law, solver, solver_options)
+    x = ca.MX.sym("x", len(STATES))
+    u = ca.MX.sym("u", 6)
+    p = ca.MX.sym("p", len(QP_PARAMETERS))
+    t = ca.MX.sym("t")
+    q, dq = u[0:3], u[3:6]
+    tau_last, failures = x[0:3], x[3]
+    first = x[4] < 0.5
+    start = ca.if_else(first, t, x[5])
+    memory = x[MEMORY_OFFSET:MEMORY_OFFSET + len(MEMORY)]
+    seated = memory[0]
+    seat_y = body.points["seat"].value(q)[1]
+    seat_height = ca.if_else(first, seat_y, memory[1])
+    memory = ca.vertcat(seated, seat_height, memory[2:])
+    time_s = t - start
+    state_args = [time_s, memory]
+
+    H, g, A, lba, uba, lbx, ubx = law.problem(q, dq, *state_args, p)
+    sol = qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
+    z = sol["x"]
+    az = A @ z
+    violation = ca.vertcat(lba - az, az - uba, lbx - z, z - ubx)
+    allowed = FEASIBILITY_TOLERANCE * (1 + ca.fabs(ca.vertcat(lba, uba, lbx, ubx)))
+    # Infinite bounds give −inf violations; NaN makes every comparison false.
+    feasible = ca.mmin(ca.if_else(violation <= allowed, 1, 0)) > 0.5
+    finite = ca.mmin(ca.if_else(ca.fabs(z) < _FINITE, 1, 0)) > 0.5
+    code = validity_code(p)
+    ok = ca.logic_and(ca.logic_and(feasible, finite), code == 0)
+
+    tau_new, seat_force = law.torques(q, dq, z, p)
+    tau = ca.if_else(ok, tau_new, tau_last)
+    seat_force = ca.if_else(ok, seat_force, ca.DM.zeros(2))
+    z_safe = ca.if_else(ok, z, ca.DM.zeros(z.numel()))
+    momentum_error, head_error, cop_x, xi = law.diagnostics(q, dq, z_safe, *state_args, p)
+
+    paper = p[PARAMETER_INDEX["variant"]] >= 0.5
+    release_force = p[PARAMETER_INDEX["seat_release_force_n"]]
+    releasing = ca.logic_and(ca.logic_and(ca.logic_not(paper), seated > 0.5),
+                             ca.logic_and(ok, seat_force[1] < release_force))
+    head_y = body.points["head"].value(q)[1]
+    head_vy = (body.points["head"].jacobian(q) @ dq)[1]
+    memory_next = ca.vertcat(
+        ca.if_else(releasing, 0.0, seated), seat_height,
+        ca.if_else(releasing, ca.vertcat(time_s, head_y, q, head_vy, dq), memory[2:]),
+    )
+    x_next = ca.vertcat(tau, failures + ca.if_else(ok, 0, 1), 1.0, start, memory_next)
+
+    active = ca.sum1(ca.if_else(ca.fabs(sol["lam_a"]) > ACTIVE_MULTIPLIER, 1, 0)) + \
+        ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
+    seat_active = ca.if_else(paper, ca.if_else(seat_y - seat_height <= p[PARAMETER_INDEX["contact_gap_m"]], 1, 0), seated)
+    y = ca.vertcat(
+        tau, seat_force[1], seat_force[0], ca.if_else(ok, 0, 1), x_next[3], ca.if_else(ok, active, 0),
+        momentum_error, head_error, cop_x, xi, seat_active, time_s, code,
+    )
+    return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
+
+
+def make_initial_state(n_parameters: int = len(QP_PARAMETERS)) -> ca.Function:
+    """``(p, u) -> x0``: the start state, or NaN when a parameter is invalid.
+
+    A non-finite initial state makes the FMU wrapper refuse initialisation with an error
+    through the FMI logger; ``parameter_error`` tells which parameter.
+    """
+    p = ca.MX.sym("p", n_parameters)
+    u = ca.MX.sym("u", 6)
+    x0 = ca.DM([s.start for s in STATES])
+    bad = validity_code(p) > 0
+    return ca.Function("qp_controller_init", [p, u], [ca.if_else(bad, ca.DM.nan(len(STATES)), x0)], ["p", "u"], ["x0"])
+
+
+def controller_body(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
+                    body: BodyParameters | None = None) -> SymbolicBody:
+    """The controller's internal model, from the shared anthropometric parameters."""
+    return SymbolicBody(body if body is not None else BodyParameters.from_subject(mass_kg, height_m, table))
+
+
+def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
+                       body: BodyParameters | None = None, solver: str = "daqp",
+                       sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
+                       model_name: str = "qp_controller") -> FmuSpec:
+    """The :class:`FmuSpec` of the QP controller.
+
+    Parameters
+    ----------
+    mass_kg, height_m, table :
+        Subject of the controller's internal model (build-time options).
+    body : BodyParameters, optional
+        Overrides ``mass_kg``/``height_m``/``table``.
+    solver : {"daqp", "qrqp"}
+    sample_period_s : float
+        Default sample period; the law does not depend on it, so any positive value works.
+    parameters : dict, optional
+        Build-time defaults of the tunable parameters (names of ``QP_PARAMETERS``).
+    """
+    model = controller_body(mass_kg, height_m, table, body)
+    defaults = {"head_target_height_m": float(model.position("head", [0.0, 0.0, 0.0])[1])}
+    defaults.update(parameters or {})
+    libraries = ("daqpstat",) if solver == "daqp" else ()
+    return FmuSpec(
+        model_name=model_name,
+        step=make_step(model, solver),
+        inputs=JOINT_STATE_INPUTS,
+        outputs=TORQUE_OUTPUTS + DIAGNOSTIC_OUTPUTS,
+        parameters=parameter_ports(defaults),
+        states=STATES,
+        sample_period_s=sample_period_s,
+        initial_state=make_initial_state(),
+        static_libraries=libraries,
+        description=(f"Hierarchical QP sit-to-stand controller ({solver}), internal model "
+                     f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"),
+    )
+
+
+def build_qp_controller(out_dir: Path, **options) -> Path:
+    """Build the QP controller FMU into ``out_dir``; ``options`` go to :func:`qp_controller_spec`."""
+    from cosim.fmus import build_fmu
+
+    return build_fmu(qp_controller_spec(**options), out_dir)

@@ -1,0 +1,347 @@
+"""The paper's hierarchical QP control law (section III), as symbolic CasADi expressions.
+
+Decision variables ``z`` (6,):
+
+* ``ddq`` (3,) rad/s²: joint accelerations;
+* ``seat_edges`` (2,), in body weights: coefficients of the hip–chair force on the two edges
+  of the linearised Coulomb cone, ``λ = m g E a`` with ``E = [[μ, −μ], [1, 1]]`` (seat frame =
+  world frame, the seat is horizontal). ``a ≥ 0`` *is* Signorini (λₙ = m g (a₀ + a₁) ≥ 0) and
+  the cone (|λₜ| ≤ μ λₙ) at once; keeping λ as variables is needed because, with the feet
+  fixed and every joint actuated, the seat force is an internal force that the accelerations
+  do not determine. The edge form also keeps active sets non-degenerate for ``qrqp``;
+* ``viability_slack`` (1,) m/s: softens the viability barrier so that it can never make the
+  problem infeasible.
+
+Cost (eq. 5–8): task norms weighted by Λᵢ = (Jᵢ M⁻¹ Jᵢᵀ)†, task 2 evaluated on ``P₁ q̈``, the
+posture term on ``P₁ P₂|₁ q̈``, all projectors dynamically consistent (M-orthogonal)::
+
+    ½ w₁ ‖J₁ q̈ − b₁‖²_Λ₁ + ½ w₂ ‖J₂ P₁ q̈ − (b₂ − J₂ J̄₁ b₁)‖²_Λ₂ + ½ w₃ ‖N (q̈ − q̈ₚ)‖²_M
+
+With no inequality active its minimiser is the dynamically consistent pseudo-inverse solution
+``q̈ = J̄₁ b₁ + J̄₂|₁ (b₂ − J₂ J̄₁ b₁) + N q̈ₚ``. The paper writes the linear term of task 2 as
+``P₁ᵀ p₂`` (target ``b₂``); the ``− J₂ J̄₁ b₁`` correction is what makes its stated equivalence
+with the pseudo-inverse exact, and ``N`` is read as the projector onto both kernels.
+
+Two variants share the variables and rows; the parameter ``variant`` switches rows on and off:
+
+* **paper** (1): tasks 1 and 2, posture ½ q̈ᵀ M q̈, seat force from eq. (12) through the
+  contact-space inertia (as an equality ``λ = Λc Jc (q̈ + M⁻¹(N − G))`` with λ ≥ 0 in the
+  cone) while the seat point is within ``contact_gap_m`` of its start height; feet welded
+  (bilateral) with no limit on the centre of pressure.
+* **default** (0): the paper's law plus what a physically valid rise needs — unilateral heel
+  and toe so that the CoP stays in the foot, foot friction, an active set for the seat (held
+  still while the planned normal force exceeds ``seat_release_force_n``) whose internal force
+  is chosen by a minimum-seat-force term, task 1 dominant until seat-off and relaxed to
+  momentum damping after, a posture task toward upright standing, and a viability barrier on
+  the extrapolated CoM ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
+
+Joint torque limits apply to both variants.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from components.body.symbolic import SymbolicBody
+from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, VARIANT_PAPER
+from components.controller.references import minimum_jerk, sigmoid
+
+N_VARIABLES = 8
+N_ROWS = 15
+#: Joint range the default law keeps (rad): no knee hyperextension, hip extension limited.
+KNEE_MIN_RAD = 0.0
+HIP_MAX_RAD = 0.3
+JOINT_LIMIT_RATE = 10.0
+#: Relative floor of the damped inverse in Λ = (J M⁻¹ Jᵀ)†.
+PINV_DAMPING = 1e-7
+#: Quadratic weight on the seat edge coefficients (body weights²): strict convexity only.
+SEAT_REGULARISATION = 1e-2
+#: Penalties of the slacks (viability m/s, foot rows m, joint limits rad/s²).
+SLACK_QUADRATIC = (1e3, 1e3, 1e3)
+SLACK_LINEAR = (1e5, 1e5, 1e5)
+#: Tiny ridge on q̈ (× mean diagonal of M) so the Hessian stays definite at singular tasks.
+ACCELERATION_RIDGE = 1e-13
+
+
+#: Layout of the law's memory vector (carried by the step between samples).
+MEMORY = (
+    "seated",                      # 1 while the seat contact is in the active set (default law)
+    "seat_height_m",               # height of the seat point at the first sample
+    "seat_off_time_s",             # time since start at which the seat was released
+    "head_height_at_seat_off_m",   # start of the head reference
+    "q_ankle_at_seat_off",         # start of the posture reference (rad)
+    "q_knee_at_seat_off",
+    "q_hip_at_seat_off",
+    "head_velocity_at_seat_off",   # m/s
+    "dq_ankle_at_seat_off",        # rad/s
+    "dq_knee_at_seat_off",
+    "dq_hip_at_seat_off",
+)
+
+
+def robust_task_inertia(j: ca.SX, m_inv: ca.SX, scale: ca.SX) -> ca.SX:
+    """Λ = (J M⁻¹ Jᵀ)† for a one-row task ``j`` (1, 3), damped below ``PINV_DAMPING × scale``.
+
+    For one row the singular value decomposition reduces to the scalar ``s = J M⁻¹ Jᵀ``; the
+    damped inverse ``s / (s² + ε²)`` equals 1/s to relative 1e-14 away from the singularity
+    and goes continuously to 0 when the Jacobian vanishes.
+    """
+    s = (j @ m_inv @ j.T)[0, 0]
+    eps = PINV_DAMPING * scale
+    return s / (s * s + eps * eps)
+
+
+def _param(p, name):
+    return p[PARAMETER_INDEX[name]]
+
+
+class QpLaw:
+    """Symbolic QP of the law for one body model.
+
+    Parameters
+    ----------
+    body : SymbolicBody
+        The controller's internal model.
+
+    Attributes
+    ----------
+    problem : casadi.Function
+        ``(q, dq, time_s, memory, p) -> (H, g, A, lba, uba, lbx, ubx)``, the QP ``min ½ zᵀHz + gᵀz, lba ≤ Az ≤ uba,
+        lbx ≤ z ≤ ubx``.
+    torques : casadi.Function
+        ``(q, dq, z, p) -> (tau (3,) N·m, seat_force (2,) N world frame)``.
+    diagnostics : casadi.Function
+        ``(q, dq, z, time_s, memory, p) -> (momentum_rate_error N·m, head_height_error m, cop_x m, extrapolated_com_x m)``.
+    closed_form : casadi.Function
+        ``(q, dq, time_s, memory, p) -> ddq``:
+        the dynamically consistent pseudo-inverse solution of the tasks alone.
+
+    ``time_s`` is the time since the first sample and ``memory`` (11,) follows :data:`MEMORY`.
+    """
+
+    def __init__(self, body: SymbolicBody):
+        self.body = body
+        q, dq = body.q, body.dq
+        self._q, self._dq = q, dq
+        self._time = ca.SX.sym("time_s")
+        self._memory = ca.SX.sym("memory", len(MEMORY))
+        self._seated, self._seat_y0, self._t_off, self._head_off = (self._memory[i] for i in range(4))
+        self._q_off = self._memory[4:7]
+        self._head_v_off = self._memory[7]
+        self._dq_off = self._memory[8:11]
+        self._p = ca.SX.sym("p", len(QP_PARAMETERS))
+        self._z = ca.SX.sym("z", N_VARIABLES)
+        self._build()
+
+    # ------------------------------------------------------------------ model terms
+
+    def _terms(self):
+        b, q, dq, p = self.body, self._q, self._dq, self._p
+        m_total = b.total_mass_kg
+        weight = m_total * b.params.gravity_m_s2
+        M = b.M(q)
+        m_inv = ca.inv(M)
+        scale = 3.0 / ca.trace(M)
+        paper = _param(p, "variant") >= 0.5 * VARIANT_PAPER
+        mu = _param(p, "seat_friction")
+        edges = weight * ca.vertcat(ca.horzcat(mu, -mu), ca.horzcat(1.0, 1.0))
+        return dict(M=M, m_inv=m_inv, scale=scale, paper=paper, edges=edges, weight=weight,
+                    N=b.N(q, dq), G=b.G(q), m=m_total)
+
+    def _task_targets(self, t):
+        """Targets b₁, b₂ (desired task accelerations minus drift) and the posture reference."""
+        b, q, dq, p = self.body, self._q, self._dq, self._p
+        paper, m = t["paper"], t["m"]
+        seated = self._seated > 0.5
+        standing = ca.logic_and(ca.logic_not(paper), ca.logic_not(seated))
+        height = b.params.height_m
+        time = self._time
+
+        amplitude = _param(p, "momentum_amplitude") * t["weight"] * height
+        lam_dot_profile = -amplitude * sigmoid(time, _param(p, "momentum_onset_s"), _param(p, "momentum_duration_s"))
+        momentum = b.angular_momentum.value(q, dq)
+        lam_dot_damped = -_param(p, "momentum_damping_per_s") * momentum
+        # Paper: the sigmoid is the desired rate itself. Default: the same sigmoid drives a
+        # damped momentum, so that L settles at −amplitude/damping instead of growing without
+        # bound until seat-off; after seat-off only the damping remains.
+        lam_dot_default = ca.if_else(seated, lam_dot_profile + lam_dot_damped, lam_dot_damped)
+        lam_dot_ref = ca.if_else(paper, lam_dot_profile, lam_dot_default)
+
+        head = b.points["head"]
+        head_y = head.value(q)[1]
+        head_vy = (head.jacobian(q) @ dq)[1]
+        kp, kd = _param(p, "head_kp_per_s2"), _param(p, "head_kd_per_s")
+        target = _param(p, "head_target_height_m")
+        head_acc_paper = kp * (target - head_y) - kd * head_vy
+        ref_y, ref_v, ref_a = minimum_jerk(time - self._t_off, self._head_off, target, _param(p, "head_rise_duration_s"),
+                                            self._head_v_off)
+        head_acc_rise = ref_a + kp * (ref_y - head_y) + kd * (ref_v - head_vy)
+        # While seated the seat constraint leaves one degree of freedom, owned by task 1.
+        head_acc_seated = -kd * head_vy
+        head_acc_ref = ca.if_else(paper, head_acc_paper, ca.if_else(seated, head_acc_seated, head_acc_rise))
+
+        j1 = b.angular_momentum.jacobian(q)
+        b1 = lam_dot_ref - b.angular_momentum.drift(q, dq)
+        j2 = head.jacobian(q)[1, :]
+        b2 = head_acc_ref - head.drift(q, dq)[1]
+        # Posture: PD toward upright standing; after seat-off (default law) around a
+        # minimum-jerk path from the seat-off posture so that the large initial error does
+        # not become a large initial acceleration.
+        q_ref, dq_ref, ddq_ref = minimum_jerk(time - self._t_off, self._q_off, ca.DM.zeros(3),
+                                            _param(p, "head_rise_duration_s"), self._dq_off)
+        q_ref = ca.if_else(standing, q_ref, ca.DM.zeros(3))
+        dq_ref = ca.if_else(standing, dq_ref, ca.DM.zeros(3))
+        ddq_ref = ca.if_else(standing, ddq_ref, ca.DM.zeros(3))
+        posture = ddq_ref + _param(p, "posture_kp_per_s2") * (q_ref - q) + _param(p, "posture_kd_per_s") * (dq_ref - dq)
+        posture = ca.if_else(paper, ca.DM.zeros(3), posture)
+
+        w1 = ca.if_else(paper, 1.0, ca.if_else(seated, _param(p, "momentum_weight_seated"),
+                                                 _param(p, "momentum_weight_standing")))
+        w3 = ca.if_else(paper, 1.0, _param(p, "posture_weight"))
+        strict = ca.if_else(standing, _param(p, "strict_after_seat_off"), 1.0)
+        return dict(j1=j1, b1=b1, j2=j2, b2=b2, posture=posture, w1=w1, w2=1.0, w3=w3, strict=strict,
+                    lam_dot_ref=lam_dot_ref, head_target_y=ca.if_else(paper, target,
+                    ca.if_else(seated, head_y, ref_y)))
+
+    @staticmethod
+    def _hierarchy(t, k):
+        """Λ's, dynamically consistent inverses and projectors of the two tasks.
+
+        ``k["strict"]`` (0 or 1) scales the projection onto the kernel of task 1: 1 is the
+        paper's hierarchy; 0 drops it so that task 1 is only weighted against the others
+        (the paper's "ponderation strategy", eq. 6), used after seat-off by the default law.
+        """
+        M, m_inv, scale = t["M"], t["m_inv"], t["scale"]
+        j1, j2 = k["j1"], k["j2"]
+        lam1 = robust_task_inertia(j1, m_inv, scale)
+        j1_bar = m_inv @ j1.T * lam1 * k["strict"]
+        p1 = ca.SX.eye(3) - j1_bar @ j1
+        lam2 = robust_task_inertia(j2, m_inv, scale)
+        j21 = j2 @ p1
+        lam21 = robust_task_inertia(j21, m_inv, scale)
+        j21_bar = m_inv @ j21.T * lam21
+        n = p1 - j21_bar @ j21
+        return dict(lam1=lam1, j1_bar=j1_bar, p1=p1, lam2=lam2, j21=j21, j21_bar=j21_bar, n=n, M=M)
+
+    # ------------------------------------------------------------------ assembly
+
+    def _build(self):
+        b, q, dq, p, z = self.body, self._q, self._dq, self._p, self._z
+        params = b.params
+        t = self._terms()
+        weight = t["weight"]
+        k = self._task_targets(t)
+        h = self._hierarchy(t, k)
+        M, paper, edges = t["M"], t["paper"], t["edges"]
+        seated = self._seated > 0.5
+        default = ca.logic_not(paper)
+        ddq, a = z[0:3], z[3:5]
+        slack, foot_slack, joint_slack = z[5], z[6], z[7]
+
+        # ---- cost
+        b2_corrected = k["b2"] - (k["j2"] @ h["j1_bar"])[0, 0] * k["b1"]
+        hess = (k["w1"] * h["lam1"] * (k["j1"].T @ k["j1"])
+                + k["w2"] * h["lam2"] * (h["j21"].T @ h["j21"])
+                + k["w3"] * (h["n"].T @ M @ h["n"]))
+        hess += ACCELERATION_RIDGE * ca.trace(M) / 3 * ca.SX.eye(3)
+        grad = (-k["w1"] * h["lam1"] * k["j1"].T * k["b1"]
+                - k["w2"] * h["lam2"] * h["j21"].T * b2_corrected
+                - k["w3"] * h["n"].T @ M @ h["n"] @ k["posture"])
+        seat_linear = ca.if_else(default, _param(p, "seat_force_weight") * t["weight"], 0.0)
+        H = ca.diagcat(hess, SEAT_REGULARISATION * ca.SX.eye(2), ca.diag(ca.DM(SLACK_QUADRATIC)))
+        g = ca.vertcat(grad, seat_linear, seat_linear, ca.DM(SLACK_LINEAR))
+
+        # ---- rows (all linear in z)
+        seat = b.points["seat"]
+        js, js_drift, seat_pos = seat.jacobian(q), seat.drift(q, dq), seat.value(q)
+        lam = edges @ a
+        tau = M @ ddq + t["N"] - t["G"] - js.T @ lam
+        lam_contact = ca.inv(js @ t["m_inv"] @ js.T)
+        edge_inverse = ca.inv(edges)
+        mom = b.momentum_at_origin
+        rate = mom.jacobian(q) @ ddq + mom.drift(q, dq)
+        com = b.points["com"]
+        com_pos = com.value(q)
+        gravity_wrench = ca.vertcat(0.0, -t["weight"], -t["weight"] * com_pos[0])
+        seat_wrench = ca.vertcat(lam[0], lam[1], seat_pos[0] * lam[1] - seat_pos[1] * lam[0])
+        ground = rate - gravity_wrench - seat_wrench
+        fx, fy, mo = ground[0], ground[1], ground[2]
+        mu_f = _param(p, "foot_friction")
+
+        omega = ca.sqrt(params.gravity_m_s2 / com_pos[1])
+        com_vel = com.jacobian(q) @ dq
+        com_acc_x = (com.jacobian(q) @ ddq + com.drift(q, dq))[0]
+        momentum = b.angular_momentum.value(q, dq)
+        l_dot = b.angular_momentum.jacobian(q) @ ddq + b.angular_momentum.drift(q, dq)
+        xi = com_pos[0] + com_vel[0] / omega - momentum / (t["m"] * com_pos[1] * omega)
+        # ω and z held constant over a sample: a first-order barrier on ξ.
+        xi_dot = com_vel[0] + com_acc_x / omega - l_dot / (t["m"] * com_pos[1] * omega)
+        gamma = _param(p, "viability_rate_per_s")
+
+        seat_gap = seat_pos[1] - self._seat_y0
+        paper_contact = ca.logic_and(paper, seat_gap <= _param(p, "contact_gap_m"))
+        seat_hold = ca.logic_and(default, seated)
+        viability = ca.logic_and(default, ca.logic_not(seated))
+
+        tau_max = ca.vertcat(_param(p, "tau_max_ankle"), _param(p, "tau_max_knee"), _param(p, "tau_max_hip"))
+        rows = ca.vertcat(
+            js @ ddq,                                               # 0-1 seat held still
+            a - edge_inverse @ lam_contact @ js @ ddq,              # 2-3 eq. (12) in edge form
+            # Foot rows in body weights x m (CoP) and body weights (friction), softened.
+            (mo - params.heel_x_m * fy) / weight + foot_slack,      # 4 CoP ahead of the heel
+            (params.toe_x_m * fy - mo) / weight + foot_slack,       # 5 CoP behind the toe
+            (mu_f * fy - fx) / weight + foot_slack,                 # 6-7 foot friction
+            (mu_f * fy + fx) / weight + foot_slack,
+            tau / tau_max,                                          # 8-10 torque limits, as fractions
+            xi_dot + gamma * (xi - params.heel_x_m) + slack,        # 11 ξ stays ahead of the heel
+            -xi_dot + gamma * (params.toe_x_m - xi) + slack,        # 12 and behind the toe
+            # 13-14 joint range as a critically damped barrier: q̈ + 2ω q̇ + ω² (q − limit) ≥ 0.
+            ddq[1] + 2 * JOINT_LIMIT_RATE * dq[1] + JOINT_LIMIT_RATE**2 * (q[1] - KNEE_MIN_RAD) + joint_slack,
+            -ddq[2] - 2 * JOINT_LIMIT_RATE * dq[2] + JOINT_LIMIT_RATE**2 * (HIP_MAX_RAD - q[2]) + joint_slack,
+        )
+        A = ca.jacobian(rows, z)
+        offset = ca.substitute(rows, z, ca.DM.zeros(N_VARIABLES))
+        inf = ca.inf
+
+        def when(flag, lo, hi):
+            return ca.if_else(flag, lo, -inf), ca.if_else(flag, hi, inf)
+
+        eq12 = edge_inverse @ lam_contact @ js @ t["m_inv"] @ (t["N"] - t["G"])
+        bounds = [
+            when(seat_hold, -js_drift[0], -js_drift[0]), when(seat_hold, -js_drift[1], -js_drift[1]),
+            when(paper_contact, eq12[0], eq12[0]), when(paper_contact, eq12[1], eq12[1]),
+            when(default, 0.0, inf), when(default, 0.0, inf),
+            when(default, 0.0, inf), when(default, 0.0, inf),
+            (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0),
+            when(viability, 0.0, inf), when(viability, 0.0, inf),
+            when(default, 0.0, inf), when(default, 0.0, inf),
+        ]
+        lo = ca.vertcat(*[lo for lo, _ in bounds])
+        hi = ca.vertcat(*[hi for _, hi in bounds])
+        # Inactive rows keep their infinite bounds; finite offsets never meet infinities.
+        lba = ca.if_else(lo == -inf, -inf, lo - offset)
+        uba = ca.if_else(hi == inf, inf, hi - offset)
+
+        qdd_max = _param(p, "max_joint_acceleration")
+        seat_free = ca.logic_or(seat_hold, paper_contact)
+        a_max = ca.if_else(seat_free, 10.0, 0.0)
+        lbx = ca.vertcat(-qdd_max, -qdd_max, -qdd_max, 0.0, 0.0, 0.0, 0.0, 0.0)
+        on = lambda flag: ca.if_else(flag, inf, 0.0)  # noqa: E731 - a slack exists only with its rows
+        ubx = ca.vertcat(qdd_max, qdd_max, qdd_max, a_max, a_max, on(viability), on(default), on(default))
+
+        state_in = [self._time, self._memory]
+        self.problem = ca.Function(
+            "qp_problem", [q, dq, *state_in, p], [H, g, A, lba, uba, lbx, ubx],
+            ["q", "dq", "time_s", "memory", "p"],
+            ["H", "g", "A", "lba", "uba", "lbx", "ubx"])
+        self.torques = ca.Function("qp_torques", [q, dq, z, p], [tau, lam], ["q", "dq", "z", "p"], ["tau", "seat_force"])
+        head_y = b.points["head"].value(q)[1]
+        self.diagnostics = ca.Function(
+            "qp_diagnostics", [q, dq, z, *state_in, p],
+            [l_dot - k["lam_dot_ref"], head_y - k["head_target_y"], ca.if_else(fy > 1e-6 * t["weight"], mo / fy, 0.0), xi],
+            ["q", "dq", "z", "time_s", "memory", "p"],
+            ["momentum_rate_error", "head_height_error", "cop_x", "extrapolated_com_x"])
+        closed = (h["j1_bar"] * k["b1"] + h["j21_bar"] * b2_corrected + h["n"] @ k["posture"])
+        self.closed_form = ca.Function(
+            "dcpi_closed_form", [q, dq, *state_in, p], [closed],
+            ["q", "dq", "time_s", "memory", "p"], ["ddq"])

@@ -1,0 +1,180 @@
+"""The hierarchical QP of section III against closed forms and an independent solver."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+import qpsolvers
+
+from components.controller.parameters import PARAMETER_INDEX, VARIANT_PAPER, describe_error, validity_code
+from components.controller.qp_controller import _solver
+from components.controller.qp_law import MEMORY, N_VARIABLES
+
+RNG = np.random.default_rng(2026)
+ACTIVE = 1e-9
+
+
+def memory(body, q, seated, seat_gap=0.0, seat_off_time=0.0):
+    """Memory vector with the seat surface ``seat_gap`` below the current seat point."""
+    m = np.zeros(len(MEMORY))
+    m[0] = seated
+    m[1] = body.position("seat", q)[1] - seat_gap
+    m[2] = seat_off_time
+    m[3] = body.position("head", q)[1]
+    m[4:7] = q
+    return m
+
+
+def solve(law, solver, q, dq, time_s, mem, p):
+    problem = [np.array(v) for v in law.problem(q, dq, time_s, mem, p)]
+    out = solver(h=problem[0], g=problem[1], a=problem[2], lba=problem[3], uba=problem[4],
+                 lbx=problem[5], ubx=problem[6])
+    return problem, {k: np.array(v).ravel() for k, v in out.items()}
+
+
+def random_state(seated_range=False):
+    if seated_range:
+        q = RNG.uniform([-0.3, 1.3, -2.6], [-0.1, 1.9, -1.4])
+    else:
+        q = RNG.uniform([-0.3, 0.05, -1.8], [0.15, 1.6, -0.05])
+    return q, RNG.uniform(-1.0, 1.0, 3)
+
+
+def inequality_multipliers(problem, sol):
+    """Multipliers of the inequality rows (lba < uba) and of the bounds on q̈ and λ.
+
+    The slacks are left out: resting on their zero bound with a multiplier equal to their
+    penalty is how a slack says that the rows it softens are satisfied.
+    """
+    _, _, _, lba, uba, lbx, ubx = problem
+    rows = lba.ravel() < uba.ravel()
+    bounds = (lbx.ravel() < ubx.ravel()) & (np.arange(N_VARIABLES) < 5)
+    return np.concatenate([sol["lam_a"][rows], sol["lam_x"][bounds]])
+
+
+@pytest.mark.parametrize("variant", ["paper", "default"])
+def test_unconstrained_qp_is_the_dynamically_consistent_pseudo_inverse(body, law, parameters, variant):
+    """With no inequality active the QP (eq. 8) gives q̈ = J̄₁b₁ + J̄₂|₁(b₂ − J₂J̄₁b₁) + N q̈ₚ."""
+    # The default law is hierarchical after seat-off only when asked to (else task 1 is weighted).
+    p = parameters(variant=VARIANT_PAPER) if variant == "paper" else parameters(strict_after_seat_off=1.0)
+    solver = _solver(law, "daqp", None)
+    checked = 0
+    for _ in range(800):
+        q, dq = random_state()
+        # Off the seat: the paper's contact rows and the default law's seat rows are off.
+        mem = memory(body, q, seated=0.0, seat_gap=0.2, seat_off_time=-5.0)
+        time_s = RNG.uniform(0, 3)
+        problem, sol = solve(law, solver, q, dq, time_s, mem, p)
+        if np.abs(inequality_multipliers(problem, sol)).max() > ACTIVE:
+            continue
+        closed = np.array(law.closed_form(q, dq, time_s, mem, p)).ravel()
+        np.testing.assert_allclose(sol["x"][:3], closed, rtol=0, atol=1e-9 * max(1.0, np.abs(closed).max()))
+        checked += 1
+    assert checked >= 40, f"only {checked} states with no active inequality"
+
+
+def quadprog_solution(problem):
+    """The same QP through qpsolvers/quadprog (equalities where lower == upper)."""
+    H, g, A, lba, uba, lbx, ubx = (np.array(v, dtype=float) for v in problem)
+    g, lba, uba, lbx, ubx = (v.ravel() for v in (g, lba, uba, lbx, ubx))
+    eq = lba == uba
+    lower = ~eq & np.isfinite(lba)
+    upper = ~eq & np.isfinite(uba)
+    G = np.vstack([-A[lower], A[upper]])
+    h = np.concatenate([-lba[lower], uba[upper]])
+    fixed = lbx == ubx
+    A_eq = np.vstack([A[eq], np.eye(len(g))[fixed]])
+    b_eq = np.concatenate([lba[eq], lbx[fixed]])
+    lb = np.where(fixed, -np.inf, lbx)
+    ub = np.where(fixed, np.inf, ubx)
+    return qpsolvers.solve_qp(0.5 * (H + H.T), g, G, h, A_eq, b_eq, lb, ub, solver="quadprog")
+
+
+def test_daqp_agrees_with_quadprog_on_random_feasible_states(body, law, parameters):
+    """1,000 states whose hard constraints are satisfiable (every slack zero in the reference)."""
+    solver = _solver(law, "daqp", None)
+    worst, feasible, tried = 0.0, 0, 0
+    while feasible < 1000:
+        tried += 1
+        assert tried < 4000, f"only {feasible} feasible states in {tried}"
+        variant = VARIANT_PAPER if tried % 4 == 3 else 0.0
+        seated = float(tried % 2 == 0)
+        q, dq = random_state(seated_range=bool(seated))
+        p = parameters(variant=variant)
+        mem = memory(body, q, seated, seat_gap=0.0 if seated else 0.1, seat_off_time=RNG.uniform(-1, 0))
+        problem, sol = solve(law, solver, q, dq, RNG.uniform(0, 2), mem, p)
+        reference = quadprog_solution(problem)
+        assert reference is not None, f"quadprog found no solution at state {tried}"
+        if np.abs(reference[5:]).max() > 1e-9:
+            continue
+        feasible += 1
+        assert solver.stats()["success"], f"daqp failed at state {tried}: {solver.stats()['return_status']}"
+        scale = np.maximum(1.0, np.abs(reference))
+        worst = max(worst, float(np.max(np.abs(sol["x"] - reference) / scale)))
+    assert worst <= 1e-6
+
+
+def test_planned_contact_forces_satisfy_signorini_and_the_cone(body, law, parameters):
+    solver = _solver(law, "daqp", None)
+    for variant in (0.0, VARIANT_PAPER):
+        p = parameters(variant=variant)
+        mu = p[PARAMETER_INDEX["seat_friction"]]
+        for _ in range(200):
+            q, dq = random_state(seated_range=True)
+            _, sol = solve(law, solver, q, dq, RNG.uniform(0, 2), memory(body, q, 1.0), p)
+            _, force = law.torques(q, dq, sol["x"], p)
+            tangential, normal = np.array(force).ravel()
+            weight = body.total_mass_kg * body.params.gravity_m_s2
+            assert normal >= -1e-9 * weight
+            assert abs(tangential) <= mu * normal + 1e-9 * weight
+
+
+def test_torques_are_the_inverse_dynamics_of_the_plan(body, law, parameters, seated_q):
+    """τ = M q̈ + N − G − Jcᵀλ with the planned q̈ and seat force."""
+    p = parameters()
+    solver = _solver(law, "daqp", None)
+    dq = np.array([0.1, -0.2, -0.5])
+    _, sol = solve(law, solver, seated_q, dq, 0.5, memory(body, seated_q, 1.0), p)
+    tau, force = (np.array(v).ravel() for v in law.torques(seated_q, dq, sol["x"], p))
+    ddq = body.forward_dynamics(seated_q, dq, tau, force)
+    np.testing.assert_allclose(ddq, sol["x"][:3], atol=1e-9)
+    # The seat held still: its acceleration is zero in the plan.
+    seat_acc = body.jacobian("seat", seated_q) @ ddq + body.drift("seat", seated_q, dq)
+    np.testing.assert_allclose(seat_acc, 0.0, atol=1e-8)
+
+
+def test_law_behaves_at_singular_task_jacobians(body, law, parameters):
+    """Upright standing at rest: the head-height Jacobian vanishes; the QP stays well posed."""
+    solver = _solver(law, "daqp", None)
+    q = np.zeros(3)
+    for variant in (0.0, VARIANT_PAPER):
+        p = parameters(variant=variant)
+        problem, sol = solve(law, solver, q, np.zeros(3), 3.0, memory(body, q, 0.0, seat_gap=0.3), p)
+        assert np.linalg.eigvalsh(problem[0]).min() > 0
+        assert solver.stats()["success"]
+        assert np.all(np.isfinite(sol["x"]))
+        if variant == 0.0:
+            # Quiet standing is an equilibrium of the default law.
+            assert np.abs(sol["x"][:3]).max() < 1e-6
+        else:
+            # The paper's task 1 still asks for its sigmoid rate at t = 3 s; it is met exactly.
+            err = float(law.diagnostics(q, np.zeros(3), sol["x"], 3.0, memory(body, q, 0.0, seat_gap=0.3), p)[0])
+            assert abs(err) < 1e-6
+
+
+def test_invalid_parameters_are_named():
+    p = ca.SX.sym("p", len(PARAMETER_INDEX))
+    code = ca.Function("code", [p], [validity_code(p)])
+    from components.controller.parameters import default_vector
+
+    good = default_vector()
+    assert int(code(good)) == 0
+    for name, value in (("head_kp_per_s2", -1.0), ("seat_friction", 0.0), ("momentum_duration_s", 0.0),
+                        ("foot_friction", float("nan"))):
+        bad = list(good)
+        bad[PARAMETER_INDEX[name]] = value
+        c = int(code(bad))
+        assert c == PARAMETER_INDEX[name] + 1
+        assert name in describe_error(c)
+    assert len(MEMORY) == 11 and N_VARIABLES == 8
