@@ -135,9 +135,11 @@ class FmuComponent(Component):
         }
         self._component = slave.component
         self._call(lambda: slave.setupExperiment(startTime=start_time), "fmi2SetupExperiment", start_time)
-        self._call(slave.enterInitializationMode, "fmi2EnterInitializationMode", start_time)
+        # parameters before initialisation mode: the state in which FMI 2.0 allows setting
+        # every non-constant variable with a start value, structural parameters included
         for name, value in parameters.items():
             self._set_any(name, value, start_time)
+        self._call(slave.enterInitializationMode, "fmi2EnterInitializationMode", start_time)
         self._call(slave.exitInitializationMode, "fmi2ExitInitializationMode", start_time)
 
     def _set_any(self, name: str, value: Any, time: float) -> None:
