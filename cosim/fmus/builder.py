@@ -133,11 +133,17 @@ def _point_latest(out_dir: Path, model_name: str, target: Path) -> None:
     os.replace(tmp, stable)
 
 
-def _compile(build_dir: Path, library_paths: list[Path], output: Path) -> None:
+def _pool_size_flag(eval_slots: int) -> str:
+    """Size of the generated code's solver-memory pools (one per concurrent evaluation)."""
+    return f"-DCASADI_MAX_NUM_THREADS={max(eval_slots, 1)}"
+
+
+def _compile(build_dir: Path, library_paths: list[Path], output: Path, eval_slots: int) -> None:
     global _compilations
     command = [
         COMPILER,
         *COMPILE_FLAGS,
+        _pool_size_flag(eval_slots),
         f"-I{_fmpy_include_dir()}",
         f"-I{casadi_dir() / 'include'}",
         "-I.",
@@ -214,7 +220,8 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         ("modelDescription.xml", model_description_xml(spec, layout, _GUID_PLACEHOLDER)),
         ("fmu_model.h", model_header(spec, layout, sources, _GUID_PLACEHOLDER).encode()),
         ("compiler", _compiler_version().encode()),
-        ("flags", " ".join(COMPILE_FLAGS + LINK_FLAGS + SYSTEM_LIBRARIES).encode()),
+        ("flags", " ".join(COMPILE_FLAGS + (_pool_size_flag(sources.eval_slots),) + LINK_FLAGS
+                           + SYSTEM_LIBRARIES).encode()),
         ("exports", EXPORTS_MAP.encode()),
     ]
     for path in library_paths:
@@ -234,7 +241,7 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         (build_dir / "fmi2_wrapper.c").write_bytes(wrapper)
         (build_dir / "exports.map").write_text(EXPORTS_MAP)
         binary = build_dir / f"{spec.model_name}.so"
-        _compile(build_dir, library_paths, binary)
+        _compile(build_dir, library_paths, binary, sources.eval_slots)
         archive = build_dir / "model.fmu"
         with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as fmu:
             _add_to_zip(fmu, "modelDescription.xml", model_description_xml(spec, layout, guid))

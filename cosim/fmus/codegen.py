@@ -10,6 +10,7 @@ signature and names derived from the model identifier, so the generic wrapper
 
 from __future__ import annotations
 
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,13 +23,26 @@ from .spec import FmuSpec
 CASADI_SOURCE_NAME = "model_casadi"
 
 
+#: Solver memories per pool, hence evaluations of one FMU that may run in parallel threads.
+MAX_PARALLEL_EVALUATIONS = 16
+
+_MEMORY_POOL = re.compile(r"^static [^;(]*\b(\w+)_mem\[CASADI_MAX_NUM_THREADS\];", re.M)
+_POOL_MUTEX = re.compile(r"^static CASADI_MUTEX_TYPE (\w+)_mem_mutex\b", re.M)
+
+
 @dataclass(frozen=True)
 class GeneratedSources:
-    """Text of the generated files: ``{file name: content}``."""
+    """Text of the generated files: ``{file name: content}``.
+
+    ``eval_slots`` is how many evaluations may run at once: 0 if the code keeps no memory
+    pool (no locking needed), ``MAX_PARALLEL_EVALUATIONS`` if every pool is thread safe,
+    1 otherwise.
+    """
 
     files: dict[str, str]
     step_name: str
     init_name: str | None
+    eval_slots: int
 
 
 def _numel(function: casadi.Function, index: int) -> int:
@@ -134,7 +148,11 @@ def _c_array(values: list[float]) -> str:
 def generate_casadi_sources(spec: FmuSpec) -> GeneratedSources:
     """Generate the CasADi C file and header for the wrapped functions."""
     step, init = wrapped_functions(spec)
-    generator = casadi.CodeGenerator(CASADI_SOURCE_NAME, {"with_header": True})
+    try:
+        generator = casadi.CodeGenerator(CASADI_SOURCE_NAME,
+                                         {"with_header": True, "thread_safe": True})
+    except RuntimeError:  # CasADi before 3.7 has no thread-safe code generation
+        generator = casadi.CodeGenerator(CASADI_SOURCE_NAME, {"with_header": True})
     generator.add(step)
     if init is not None:
         generator.add(init)
@@ -145,7 +163,16 @@ def generate_casadi_sources(spec: FmuSpec) -> GeneratedSources:
             for path in sorted(Path(tmp).iterdir())
             if path.suffix in (".c", ".h")
         }
-    return GeneratedSources(files, step.name(), init.name() if init is not None else None)
+    code = files[f"{CASADI_SOURCE_NAME}.c"]
+    pools = set(_MEMORY_POOL.findall(code))
+    if not pools:
+        eval_slots = 0
+    elif pools <= set(_POOL_MUTEX.findall(code)):
+        eval_slots = MAX_PARALLEL_EVALUATIONS
+    else:
+        eval_slots = 1
+    return GeneratedSources(files, step.name(), init.name() if init is not None else None,
+                            eval_slots)
 
 
 def model_header(spec: FmuSpec, layout: Layout, sources: GeneratedSources, guid: str) -> str:
@@ -170,6 +197,7 @@ def model_header(spec: FmuSpec, layout: Layout, sources: GeneratedSources, guid:
         f"#define N_Y_ALLOC {max(ny, 1)}",
         f"#define N_W_ALLOC {max(nw, 1)}",
         f"#define N_REAL {layout.n_real}",
+        f"#define EVAL_SLOTS {sources.eval_slots}",
         "#define VR_SAMPLE_PERIOD 0",
         "#define VR_SEED 0",
         f"#define OFF_P {layout.offset_parameters}",

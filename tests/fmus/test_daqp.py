@@ -14,6 +14,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from cosim.fmus import FmuSpec, Port, build_fmu
+from cosim.fmus import codegen
+from cosim.fmus.codegen import MAX_PARALLEL_EVALUATIONS, generate_casadi_sources
 
 HESSIAN = casadi.DM([[4.0, 1.0], [1.0, 2.0]])
 DT = 1e-3  # s
@@ -122,11 +124,29 @@ def run_long_steps(slave, g: np.ndarray, samples_per_step: int) -> np.ndarray:
     return np.array(rows)
 
 
-def test_instances_in_parallel_threads_equal_each_alone(qp_fmu, slave_factory):
+@pytest.fixture(scope="module")
+def qp_fmu_with_two_solver_memories(fmu_dir):
+    """The QP FMU with pools of 2 memories, so that 8 threads on 2 cores surely want more."""
+    patch = pytest.MonkeyPatch()
+    patch.setattr(codegen, "MAX_PARALLEL_EVALUATIONS", 2)
+    try:
+        return build_fmu(qp_spec(), fmu_dir)
+    finally:
+        patch.undo()
+
+
+@pytest.mark.parametrize("n_threads, pool", [(3, "default"), (MAX_PARALLEL_EVALUATIONS + 4, "default"),
+                                             (8, "two")],
+                         ids=["3 threads", "more threads than solver memories",
+                              "8 threads, 2 solver memories"])
+def test_instances_in_parallel_threads_equal_each_alone(qp_fmu, qp_fmu_with_two_solver_memories,
+                                                        slave_factory, n_threads, pool):
     # ctypes releases the GIL during fmi2DoStep and each call solves 200 QPs, so the threads
     # are inside the generated code at the same time most of the run.
-    n_threads, samples_per_step = 3, 200
-    g = [gradients(10 + i, 40) for i in range(n_threads)]
+    if pool == "two":
+        qp_fmu = qp_fmu_with_two_solver_memories
+    samples_per_step = 200
+    g = [gradients(10 + i, 10) for i in range(n_threads)]
     alone = []
     for gi in g:
         slave = slave_factory(qp_fmu)
@@ -152,6 +172,10 @@ def test_instances_in_parallel_threads_equal_each_alone(qp_fmu, slave_factory):
     assert errors == []
     for i in range(n_threads):
         np.testing.assert_array_equal(results[i], alone[i])
+
+
+def test_the_solver_code_is_generated_thread_safe():
+    assert generate_casadi_sources(qp_spec()).eval_slots == MAX_PARALLEL_EVALUATIONS
 
 
 def test_an_infeasible_qp_is_an_fmi_error(qp_fmu, slave_factory):
