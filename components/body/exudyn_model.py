@@ -79,7 +79,11 @@ class ContactSettings:
         pull only if a contact separated faster than
         ``impact_velocity_m_s / (1.5 (1 - restitution))`` (0.48 m/s by default).
     friction_velocity_m_s : float
-        Slip velocity below which friction is proportional to velocity (regularisation), m/s.
+        Seat: slip velocity below which friction is proportional to velocity (regularisation),
+        m/s. Below the friction cone the buttock creeps at most at this speed.
+    ground_friction_velocity_m_s : float
+        The same for heel and toe. Larger than the seat's: the foot is light, and a steeper
+        friction law on it would need a much smaller explicit step.
     joint_limits : bool
         False removes the hyper-extension stops.
     knee_min_rad, hip_max_rad : float
@@ -100,6 +104,7 @@ class ContactSettings:
     ground_restitution: float = 0.3
     impact_velocity_m_s: float = 0.5
     friction_velocity_m_s: float = 0.01
+    ground_friction_velocity_m_s: float = 0.05
     joint_limits: bool = True
     knee_min_rad: float = 0.0
     hip_max_rad: float = 0.35
@@ -118,6 +123,7 @@ class _Contact:
     stiffness_n_m: float
     restitution: float
     friction: float
+    friction_velocity_m_s: float
 
 
 class StaticEquilibriumError(ValueError):
@@ -183,12 +189,14 @@ class ExudynBody:
             # the thigh is -x. The sphere centre sits r inside the body from the contact point.
             local = (-p.seat_contact_offset_m + r, p.thigh.length_m - p.seat_contact_from_hip_m)
             contacts.append(_Contact("seat", BodyPoint(self._thigh, local), s.seat_height_m,
-                                     s.seat_stiffness_n_m, s.seat_restitution, s.friction_coefficient))
+                                     s.seat_stiffness_n_m, s.seat_restitution, s.friction_coefficient,
+                                     s.friction_velocity_m_s))
         if self.foot_model == "contact":
             for name, x in (("heel", p.heel_x_m), ("toe", p.toe_x_m)):
                 local = (x, r - p.ankle_height_m)  # foot frame: origin at the ankle
                 contacts.append(_Contact(name, BodyPoint(0, local), 0.0, s.ground_stiffness_n_m,
-                                         s.ground_restitution, s.ground_friction_coefficient))
+                                         s.ground_restitution, s.ground_friction_coefficient,
+                                         s.ground_friction_velocity_m_s))
         return contacts
 
     def full_coordinates(self, q: np.ndarray) -> np.ndarray:
@@ -279,12 +287,13 @@ class ExudynBody:
 
     # ------------------------------------------------------------------ system
     def initialize(self, q0: np.ndarray, dq0: np.ndarray | None = None, static: bool = True,
-                   start_time: float = 0.0) -> None:
+                   start_time: float = 0.0, foot_pose: tuple[float, float, float] | None = None) -> None:
         """Build the system at joint angles ``q0`` (3,) rad and velocities ``dq0`` (3,) rad/s.
 
         The joint torques start at :attr:`static_torques` (also without ``static``: then they
         compensate gravity alone), so initial accelerations are those of the held posture until
-        :meth:`set_torques` is called.
+        :meth:`set_torques` is called. ``foot_pose`` ``(x, y, phi)`` (m, m, rad) places the
+        floating foot of the ``contact`` model when not ``static``.
 
         With ``static`` the contacts touching at ``q0`` start compressed by their static forces
         and :attr:`static_torques` holds the posture; otherwise ``q0`` is used as is (e.g. a
@@ -295,6 +304,8 @@ class ExudynBody:
             z0, self.static_torques, self.initial_contact_forces = self.static_state(q0)
         else:
             z0 = self.full_coordinates(q0)
+            if foot_pose is not None and self.n == 6:
+                z0[:3] = foot_pose
             self.initial_contact_forces = {}
             self.static_torques = -self.chain.generalized_gravity(z0)[self.n - 3:]
         dz0 = np.zeros(self.n)
@@ -347,7 +358,7 @@ class ExudynBody:
             data = mbs.AddNode(NodeGenericData(initialCoordinates=[gap, 0.0, 0.0, 0.0], numberOfDataCoordinates=4))
             self._contact_objects[contact.name] = mbs.AddObject(ObjectContactSphereTriangle(
                 markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=r, trianglePoints=plane,
-                includeEdges=0, dynamicFriction=contact.friction, frictionProportionalZone=s.friction_velocity_m_s,
+                includeEdges=0, dynamicFriction=contact.friction, frictionProportionalZone=contact.friction_velocity_m_s,
                 contactStiffness=contact.stiffness_n_m, contactDamping=0.0, impactModel=1,
                 restitutionCoefficient=contact.restitution, minimumImpactVelocity=s.impact_velocity_m_s,
                 ))
@@ -375,8 +386,8 @@ class ExudynBody:
         ti.verboseMode = 0
         sim.solution.file.write = False
         sim.solution.sensors.active = False
-        sim.displayComputationTime = False
-        sim.displayStatistics = False
+        sim.show.computationTime = False
+        sim.show.statistics = False
         if self.integrator == "rk4":
             ti.solverType = exu.DynamicSolverType.RK44
             self.solver = exu.MainSolverExplicit()
@@ -411,10 +422,16 @@ class ExudynBody:
         self.time = end_time
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Current ``z``, ``dz``, ``ddz`` (n,) each."""
+        """Current ``z``, ``dz`` and ``ddz`` (n,) each.
+
+        ``ddz`` solves the equations of motion at the current state with the contact and
+        limit forces Exudyn reports there. The integrator's own end-of-step accelerations can
+        differ in a step where a contact opens or closes (the contact state is updated after
+        the step), and then would not match the reported contact forces.
+        """
         data = self.mbs.systemData
-        return (np.asarray(data.GetODE2Coordinates()), np.asarray(data.GetODE2Coordinates_t()),
-                np.asarray(data.GetODE2Coordinates_tt()))
+        z, dz = np.asarray(data.GetODE2Coordinates()), np.asarray(data.GetODE2Coordinates_t())
+        return z, dz, np.linalg.solve(self.mass_matrix(), self.right_hand_side())
 
     def set_state(self, z: np.ndarray, dz: np.ndarray) -> None:
         """Overwrite the current coordinates and velocities (tests and linearisation)."""

@@ -31,7 +31,7 @@ from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
 _LOADED_FRACTION = 1e-3
 
 _POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
-             "impact_velocity_m_s", "friction_velocity_m_s", "limit_stiffness_nm_rad")
+             "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad")
 _NON_NEGATIVE = ("friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
 _UNIT_INTERVAL = ("seat_restitution", "ground_restitution")
 
@@ -99,6 +99,7 @@ class BodyPlant:
             ground_friction_coefficient=values["ground_friction_coefficient"],
             ground_stiffness_n_m=values["ground_stiffness_n_m"], ground_restitution=values["ground_restitution"],
             impact_velocity_m_s=values["impact_velocity_m_s"], friction_velocity_m_s=values["friction_velocity_m_s"],
+            ground_friction_velocity_m_s=values["ground_friction_velocity_m_s"],
             joint_limits=values["joint_limits"], knee_min_rad=values["knee_min_rad"], hip_max_rad=values["hip_max_rad"],
             limit_stiffness_nm_rad=values["limit_stiffness_nm_rad"],
             limit_damping_nms_rad=values["limit_damping_nms_rad"])
