@@ -30,8 +30,10 @@ Behaviour of every built FMU
   xoshiro256** and Box-Muller, part of the FMU state (get/set/serialise).
 * Errors (misuse, NaN results, solver failure) return ``fmi2Error`` with a message through
   the logger callback.
-* Calls into the generated code take one mutex per loaded FMU library, because CasADi's code
-  for some solvers (daqp) keeps a global memory pool; instances are otherwise independent.
+* Concurrency: CasADi's code for some solvers (daqp) keeps a process-wide pool of solver
+  memories. It is generated thread safe with 16 memories per pool, and the wrapper lets at
+  most 16 evaluations of one loaded FMU run at once (further threads wait). Instances are
+  otherwise independent: interleaved or parallel instances compute what each computes alone.
 """
 
 from .builder import build_fmu, default_fmu_dir
