@@ -224,6 +224,8 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
                            + SYSTEM_LIBRARIES).encode()),
         ("exports", EXPORTS_MAP.encode()),
     ]
+    for header in sorted(_fmpy_include_dir().glob("fmi2*.h")):
+        parts.append((header.name, header.read_bytes()))
     for path in library_paths:
         parts.append((path.name, hashlib.sha256(path.read_bytes()).digest()))
     digest = _digest(parts)
