@@ -124,3 +124,19 @@ def describe_error(code: int, table: tuple[Parameter, ...] = QP_PARAMETERS) -> s
         return "parameters valid"
     rule = table[int(code) - 1]
     return f"parameter {rule.name!r} must be {rule.rule()}"
+
+
+def check_defaults(values: dict[str, float], table: tuple[Parameter, ...] = QP_PARAMETERS) -> None:
+    """Raise ``ValueError`` naming every build-time default that breaks its rule."""
+    index = {p.name: p for p in table}
+    bad = []
+    for name, value in values.items():
+        rule = index.get(name)
+        if rule is None:
+            bad.append(f"unknown parameter {name!r} (known: {', '.join(sorted(index))})")
+            continue
+        low_ok = value > rule.lower if rule.lower_strict else value >= rule.lower
+        if not (low_ok and value <= rule.upper):
+            bad.append(f"{name}={value!r} must be {rule.rule()}")
+    if bad:
+        raise ValueError("invalid controller parameters: " + "; ".join(bad))

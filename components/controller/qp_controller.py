@@ -6,6 +6,11 @@ solves it with a CasADi conic plugin (``daqp`` by default, generated to C and li
 A solve is accepted only if its solution is finite and satisfies every bound and row to a
 tolerance; otherwise the last accepted torques are held, ``qp_status`` is 1 for that sample and
 ``qp_failures`` counts it. Nothing else ever leaves the controller.
+
+Invalid parameters (negative gains, friction <= 0, ...) make the output ``parameter_error`` NaN
+at the first sample, which the FMU evaluates in ``fmi2ExitInitializationMode``: initialisation
+fails with an FMI logger message naming ``parameter_error``; ``invalid_parameter_index`` says
+which parameter (1-based, in the order of ``QP_PARAMETERS``). Torques are zero meanwhile.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import casadi as ca
 
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
-from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, parameter_ports, validity_code
+from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, check_defaults, parameter_ports, validity_code
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_law import MEMORY, QpLaw
 from cosim.fmus.spec import FmuSpec, Port
@@ -61,7 +66,9 @@ DIAGNOSTIC_OUTPUTS = (
     Port("extrapolated_com_x", "m", 0.0, "xi = x + vx/omega - L/(m z omega)"),
     Port("seat_active", "", 1.0, "1 while the seat is in the active set (default law)"),
     Port("time_since_start", "s", 0.0, "time since the first sample"),
-    Port("parameter_error", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
+    Port("invalid_parameter_index", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
+    Port("parameter_error", "", 0.0,
+         "0 if the parameters are valid, else NaN: the FMU then refuses initialisation with an error"),
 )
 
 
@@ -125,10 +132,10 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     feasible = ca.mmin(ca.if_else(violation <= allowed, 1, 0)) > 0.5
     finite = ca.mmin(ca.if_else(ca.fabs(z) < _FINITE, 1, 0)) > 0.5
     code = validity_code(p)
-    ok = ca.logic_and(ca.logic_and(feasible, finite), code == 0)
+    ok = ca.logic_and(feasible, finite)
 
     tau_new, seat_force = law.torques(q, dq, z, p)
-    tau = ca.if_else(ok, tau_new, tau_last)
+    tau = ca.if_else(code > 0, ca.DM.zeros(3), ca.if_else(ok, tau_new, tau_last))
     seat_force = ca.if_else(ok, seat_force, ca.DM.zeros(2))
     z_safe = ca.if_else(ok, z, ca.DM.zeros(z.numel()))
     momentum_error, head_error, cop_x, xi = law.diagnostics(q, dq, z_safe, *state_args, p)
@@ -150,22 +157,9 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     seat_active = ca.if_else(paper, ca.if_else(seat_y - seat_height <= p[PARAMETER_INDEX["contact_gap_m"]], 1, 0), seated)
     y = ca.vertcat(
         tau, seat_force[1], seat_force[0], ca.if_else(ok, 0, 1), x_next[3], ca.if_else(ok, active, 0),
-        momentum_error, head_error, cop_x, xi, seat_active, time_s, code,
+        momentum_error, head_error, cop_x, xi, seat_active, time_s, code, ca.if_else(code > 0, float("nan"), 0.0),
     )
     return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
-
-
-def make_initial_state(n_parameters: int = len(QP_PARAMETERS)) -> ca.Function:
-    """``(p, u) -> x0``: the start state, or NaN when a parameter is invalid.
-
-    A non-finite initial state makes the FMU wrapper refuse initialisation with an error
-    through the FMI logger; ``parameter_error`` tells which parameter.
-    """
-    p = ca.MX.sym("p", n_parameters)
-    u = ca.MX.sym("u", 6)
-    x0 = ca.DM([s.start for s in STATES])
-    bad = validity_code(p) > 0
-    return ca.Function("qp_controller_init", [p, u], [ca.if_else(bad, ca.DM.nan(len(STATES)), x0)], ["p", "u"], ["x0"])
 
 
 def controller_body(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
@@ -195,6 +189,7 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     model = controller_body(mass_kg, height_m, table, body)
     defaults = {"head_target_height_m": float(model.position("head", [0.0, 0.0, 0.0])[1])}
     defaults.update(parameters or {})
+    check_defaults(defaults)
     libraries = ("daqpstat",) if solver == "daqp" else ()
     return FmuSpec(
         model_name=model_name,
@@ -204,7 +199,6 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         parameters=parameter_ports(defaults),
         states=STATES,
         sample_period_s=sample_period_s,
-        initial_state=make_initial_state(),
         static_libraries=libraries,
         description=(f"Hierarchical QP sit-to-stand controller ({solver}), internal model "
                      f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"),

@@ -1,0 +1,77 @@
+"""The PD baseline: LQR gains at standing, same ports as the QP controller, C equals CasADi."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from components.controller.pd_controller import (
+    PD_PARAMETERS, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step)
+from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
+from cosim.component import ComponentError
+from cosim.components import FmuComponent
+from cosim.fmus import default_fmu_dir
+
+from controller_closed_loop import rise_metrics, simulate
+
+SAMPLE_PERIOD_S = 1e-3
+
+
+@pytest.fixture(scope="module")
+def pd_fmu():
+    return build_pd_controller(default_fmu_dir())
+
+
+def test_lqr_gain_stabilises_standing_in_continuous_and_sampled_time(body):
+    gain = lqr_gain(body)
+    poles = closed_loop_poles(body, gain)
+    assert np.all(poles.real < 0)
+    # Zero-order hold at 1 ms, one sample of computation delay ignored: |eig(Φ − Γ K)| < 1.
+    m0 = body.mass_matrix(np.zeros(3))
+    a = np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 3)), np.zeros((3, 3))]])
+    b = np.vstack([np.zeros((3, 3)), np.linalg.inv(m0)])
+    big = scipy.linalg.expm(np.block([[a, b], [np.zeros((3, 9))]]) * SAMPLE_PERIOD_S)
+    phi, gamma = big[:6, :6], big[:6, 6:]
+    assert np.abs(np.linalg.eigvals(phi - gamma @ gain)).max() < 1
+
+
+def test_pd_fmu_has_the_controller_ports_and_equals_casadi(pd_fmu, body, seated_q):
+    component = FmuComponent(pd_fmu, "pd")
+    names = {v.name: v for v in component.variables}
+    for port in JOINT_STATE_INPUTS:
+        assert names[port.name].causality == "input"
+    for port in TORQUE_OUTPUTS:
+        assert names[port.name].causality == "output"
+    component.setup(0.0, {})
+    step = make_step(body, lqr_gain(body))
+    p = [r.default for r in PD_PARAMETERS]
+    in_refs = np.array([component.reference(port.name) for port in JOINT_STATE_INPUTS])
+    out_refs = np.array([component.reference(port.name) for port in TORQUE_OUTPUTS])
+    x = np.zeros(len(STATES))
+    tau = np.empty(3)
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        u = np.concatenate([seated_q, np.zeros(3)]) + rng.normal(0, 0.05, 6)
+        component.set_real(in_refs, u)
+        component.do_step(k * SAMPLE_PERIOD_S, SAMPLE_PERIOD_S)
+        component.get_real(out_refs, tau)
+        x_next, y = step(x, u, p, k * SAMPLE_PERIOD_S)
+        x = np.array(x_next).ravel()
+        np.testing.assert_allclose(tau, np.array(y).ravel()[:3], rtol=1e-12, atol=1e-12)
+    component.terminate()
+
+
+def test_pd_bad_gain_scale_fails_initialisation(pd_fmu):
+    component = FmuComponent(pd_fmu, "pd-bad")
+    with pytest.raises(ComponentError, match="parameter_error"):
+        component.setup(0.0, {"gain_scale": -1.0})
+
+
+@pytest.mark.slow
+def test_pd_baseline_rises_on_the_symbolic_body(body, seated_q):
+    step = make_step(body, lqr_gain(body))
+    result = simulate(body, step, [r.default for r in PD_PARAMETERS], seated_q, duration_s=3.0,
+                      x0=np.zeros(len(STATES)))
+    metrics = rise_metrics(body, result)
+    assert np.isfinite(metrics["rise_time_s"]) and abs(metrics["final_head_error_m"]) < 0.01
