@@ -5,12 +5,12 @@ from __future__ import annotations
 import atexit
 import itertools
 import shutil
-from functools import lru_cache
 from ctypes import byref
+from functools import lru_cache
 from pathlib import Path
 
 import casadi
-from fmpy import extract, read_model_description
+from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -18,10 +18,9 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
-from fmpy import calloc, free
 from fmpy.logging import addLoggerProxy
 
-from cosim.fmus import FmuSpec, Port, build_fmu
+from cosim.fmus import FmuSpec, Port
 
 TS = 0.1  # s, sample period of the small test blocks
 
