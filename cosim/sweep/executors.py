@@ -1,0 +1,287 @@
+"""Executors: where the runs of a sweep execute, and how a crash or a hang is contained.
+
+* :class:`SerialExecutor` runs tasks one after the other in this process, for debugging and
+  tests. A hang in Python code is interrupted by ``SIGALRM`` after the timeout; a crash of
+  native code takes the process down (use the Dask executors for isolation).
+* :class:`DaskExecutor` runs tasks on Dask workers: an embedded ``LocalCluster`` of worker
+  processes (one thread each) under nannies, or the cluster of ``--scheduler ADDRESS``.
+  Workers persist across runs, so the scientific stack is imported once per worker.
+
+Isolation on Dask: each task announces its start (worker address and pid) through a Dask
+event topic. When a worker process dies (segfault, abort), its nanny starts a new one and
+the scheduler, told to allow no retries, fails the task with ``KilledWorker``; the driver
+looks up the death message the nanny logged for that pid ("killed by signal 11") and records
+the run as failed with it. A task that was only queued on the dead worker is resubmitted.
+A run older than its timeout is cancelled and its worker restarted through the nanny.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from .resolve import RunTask
+from .task import RunOutcome, execute_task, failed
+
+#: Event topic on which workers announce the start of a run.
+START_TOPIC = "cosim-sweep-start"
+#: How long a submitted task may wait for a free worker before its timeout counts anyway (s).
+_START_GRACE_S = 60.0
+
+
+class Executor:
+    """Runs tasks and yields their outcomes in completion order."""
+
+    #: Number of runs that execute at the same time.
+    workers: int = 1
+
+    def execute(self, tasks: list[RunTask]) -> Iterator[RunOutcome]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release workers and connections."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# -- serial -------------------------------------------------------------------------------------
+
+
+class RunTimeout(BaseException):
+    """Raised inside a serial run by the alarm (a BaseException: no run handler catches it)."""
+
+
+@contextmanager
+def _alarm(seconds: float):
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signals reach the main thread only: no timeout here
+        return
+
+    def ring(_signum, _frame):
+        raise RunTimeout
+
+    previous = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+class SerialExecutor(Executor):
+    """Every run in this process, one at a time."""
+
+    workers = 1
+
+    def execute(self, tasks: list[RunTask]) -> Iterator[RunOutcome]:
+        for task in tasks:
+            started = time.time()
+            try:
+                with _alarm(task.timeout_s):
+                    outcome = execute_task(task)
+            except RunTimeout:
+                outcome = failed(task, f"timeout after {task.timeout_s:g} s", started)
+            yield outcome
+
+
+# -- Dask ---------------------------------------------------------------------------------------
+
+_DEATH = re.compile(r"Worker process (\d+) (was killed by signal (\d+)|exited with status (-?\d+)|was killed by unknown signal)")
+
+
+class _DeathLog(logging.Handler):
+    """Keeps the nanny's last messages about dead worker processes, by pid."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.reasons: dict[int, str] = {}
+
+    def emit(self, record: logging.LogRecord) -> None:
+        match = _DEATH.search(record.getMessage())
+        if match:
+            pid, _, sig, status = match.groups()
+            reason = (f"worker died (signal {sig})" if sig else
+                      f"worker died (exit status {status})" if status else "worker died (unknown signal)")
+            self.reasons[int(pid)] = reason
+            while len(self.reasons) > 1000:
+                self.reasons.pop(next(iter(self.reasons)))
+
+
+_death_log: _DeathLog | None = None
+
+
+def _install_death_log(dask_server=None) -> bool:
+    """Attach the death-message handler to this process's nanny logger (once)."""
+    global _death_log
+    if _death_log is None:
+        _death_log = _DeathLog()
+        logger = logging.getLogger("distributed.nanny")
+        logger.addHandler(_death_log)
+        if logger.getEffectiveLevel() > logging.INFO:
+            logger.setLevel(logging.INFO)
+    return True
+
+
+def _death_reasons(dask_server=None) -> dict[int, str]:
+    return dict(_death_log.reasons) if _death_log is not None else {}
+
+
+def _no_retries(dask_scheduler=None) -> int:
+    """A task whose worker dies fails at once instead of killing the next worker too."""
+    dask_scheduler.allowed_failures = 0
+    return dask_scheduler.allowed_failures
+
+
+def run_on_worker(task: RunTask) -> RunOutcome:
+    """The Dask task: announce the start, then run."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    worker.log_event(START_TOPIC, {"key": task.key, "worker": worker.address, "pid": os.getpid()})
+    return execute_task(task)
+
+
+class DaskExecutor(Executor):
+    """Runs on a Dask cluster: embedded (``scheduler=None``) or at ``scheduler``.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of the embedded cluster (default: all cores). Ignored with
+        ``scheduler``, whose workers are counted instead.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``).
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        import dask
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        # quieter worker processes: they read this when they import distributed
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                              "distributed.worker.daemon": False}):
+            if scheduler is None:
+                self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                             processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                self.client = Client(self._cluster)
+            else:
+                self.client = Client(scheduler)
+        self.client.run_on_scheduler(_no_retries)
+        _install_death_log()
+        self.client.run(_install_death_log, nanny=True)
+        self._started: dict[str, tuple[float, str, int]] = {}
+        self.client.subscribe_topic(START_TOPIC, self._on_start)
+
+    def _on_start(self, event) -> None:
+        _, message = event
+        # the driver's clock, not the worker's: machines may disagree on the time
+        self._started[message["key"]] = (time.time(), message["worker"], message["pid"])
+
+    @property
+    def workers(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
+
+    def close(self) -> None:
+        try:
+            self.client.unsubscribe_topic(START_TOPIC)
+        except Exception:  # noqa: BLE001 - closing anyway
+            pass
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def _death_reason(self, pid: int | None) -> str:
+        deadline = time.time() + 3.0
+        while pid is not None and time.time() < deadline:
+            # the nanny logs the exit a moment after the scheduler notices the lost worker
+            reasons = {}
+            try:
+                for found in self.client.run(_death_reasons, nanny=True).values():
+                    reasons.update(found)
+            except Exception:  # noqa: BLE001 - a nanny may be restarting; the reason is best effort
+                pass
+            if pid in reasons:
+                return reasons[pid]
+            time.sleep(0.1)
+        return "worker died"
+
+    def _restart(self, worker: str | None) -> None:
+        if worker is None:
+            return
+        try:
+            self.client.restart_workers([worker], timeout=60, raise_for_error=False)
+        except Exception:  # noqa: BLE001 - the worker may be gone already
+            pass
+
+    def execute(self, tasks: list[RunTask]) -> Iterator[RunOutcome]:
+        from distributed import wait
+        from distributed.scheduler import KilledWorker
+
+        queue = deque(tasks)
+        inflight: dict = {}  # future -> (task, submitted at)
+        attempts: dict[str, int] = {}
+        while queue or inflight:
+            capacity = self.workers
+            while queue and len(inflight) < capacity:
+                task = queue.popleft()
+                attempts[task.key] = attempts.get(task.key, 0) + 1
+                future = self.client.submit(run_on_worker, task, key=f"run-{task.key[:20]}-{attempts[task.key]}",
+                                            pure=False)
+                inflight[future] = (task, time.time())
+            done, _ = wait(list(inflight), timeout=0.2, return_when="FIRST_COMPLETED")
+            for future in done:
+                task, submitted = inflight.pop(future)
+                started = self._started.pop(task.key, None)
+                if future.status == "finished":
+                    yield future.result()
+                    continue
+                error = future.exception()
+                if isinstance(error, KilledWorker):
+                    if started is None and attempts[task.key] < 3:
+                        queue.appendleft(task)  # it was only queued on the dead worker
+                        continue
+                    pid = started[2] if started else error.last_worker.pid
+                    yield failed(task, self._death_reason(pid), started[0] if started else submitted)
+                else:
+                    yield failed(task, f"{type(error).__name__}: {error}".splitlines()[0], submitted)
+            now = time.time()
+            for future, (task, submitted) in list(inflight.items()):
+                started = self._started.get(task.key)
+                if started is None and now - submitted > task.timeout_s + _START_GRACE_S:
+                    # no start announced (lost event, or stuck before it): ask the scheduler
+                    where = [w for w, keys in self.client.processing().items() if future.key in keys]
+                    started = (submitted, where[0] if where else None, None)
+                if started is None or now - started[0] <= task.timeout_s:
+                    continue
+                del inflight[future]
+                self._started.pop(task.key, None)
+                future.cancel()
+                self._restart(started[1])
+                yield failed(task, f"timeout after {task.timeout_s:g} s", started[0])
+
+
+def make_executor(kind: str, workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """``serial``, ``local`` (embedded Dask cluster) or ``dask`` (needs ``scheduler``)."""
+    if kind == "serial":
+        return SerialExecutor()
+    if kind == "local":
+        return DaskExecutor(workers=workers)
+    if kind == "dask":
+        if not scheduler:
+            raise ValueError("the dask executor needs --scheduler ADDRESS")
+        return DaskExecutor(scheduler=scheduler)
+    raise ValueError(f"unknown executor '{kind}' (serial, local, dask)")
