@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import uuid
@@ -202,6 +204,9 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
     RuntimeError
         If compilation fails; nothing is left in ``out_dir`` then.
     """
+    if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
+        raise RuntimeError(f"FMU builds target linux64 only; this host is {sys.platform} "
+                           f"{platform.machine()}")
     if not _IDENTIFIER.match(spec.model_name):
         raise ValueError(f"model_name {spec.model_name!r} must be a C identifier")
     if not spec.sample_period_s > 0:

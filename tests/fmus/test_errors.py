@@ -168,3 +168,41 @@ def test_debug_logging_reports_initialisation(probe_fmu, slave_factory):
     slave.fmu.setDebugLogging(True, [])
     slave.initialize(start_time=1.0)
     assert "probe: initialised at t_start = 1 s, sample_period_s = 0.10000000000000001 s" in slave.messages[-1]
+
+
+def test_instantiation_checks_the_guid_and_the_interface_type(probe_fmu, slave_factory):
+    from ctypes import addressof, c_char_p, c_int, c_void_p
+
+    from fmpy.fmi2 import FMU2Slave
+    from fmu_harness import _CALLBACKS, _MESSAGES, extracted
+
+    slave = slave_factory(probe_fmu)  # loads the library and provides the description
+    identifier = slave.model_description.coSimulation.modelIdentifier
+    wrong_guid = FMU2Slave(guid="{not-this-one}", unzipDirectory=extracted(probe_fmu),
+                           modelIdentifier=identifier, instanceName="wrong-guid")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        wrong_guid.instantiate(callbacks=_CALLBACKS)
+    assert "GUID mismatch" in _MESSAGES["wrong-guid"][-1]
+    # FMU2Model would look for Model Exchange functions first: call fmi2Instantiate directly.
+    instantiate = slave.fmu.dll.fmi2Instantiate
+    instantiate.argtypes = [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int, c_int]
+    instantiate.restype = c_void_p
+    component = instantiate(b"model-exchange", 0, slave.model_description.guid.encode(), b"",
+                            addressof(_CALLBACKS), 0, 0)
+    assert component is None
+    assert "only Co-Simulation is supported" in _MESSAGES["model-exchange"][-1]
+
+
+def test_names_with_quotes_and_non_ascii_reach_messages_intact(fmu_dir, slave_factory):
+    x = casadi.SX.sym("x", 0)
+    u = casadi.SX.sym("u")
+    p = casadi.SX.sym("p", 0)
+    t = casadi.SX.sym("t")
+    name = 'torque "hip" \\ \u00e9?'
+    spec = FmuSpec("odd_names", casadi.Function("f", [x, u, p, t], [x, 2 * u]),
+                   inputs=(Port("u"),), outputs=(Port(name, "N.m"),))
+    slave = slave_factory(build_fmu(spec, fmu_dir))
+    slave.initialize()
+    with pytest.raises(FMICallException):
+        slave.set(**{name: 1.0})
+    assert f"'{name}' is an output" in slave.messages[-1]
