@@ -176,6 +176,31 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_analyze(args) -> int:
+    from components.body.analysis import AnalysisOptions, analyze_recording
+    from components.body.analysis.output import write_analysis
+
+    console = _console(args.quiet)
+    options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
+                              table=args.table, vertical_axis=args.vertical_axis)
+    try:
+        analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
+    except ValueError as exc:  # body parameters out of range (mass, height)
+        raise ScenarioError(args.markers, "subject", str(exc)) from None
+    out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
+    written = write_analysis(analysis, out)
+    rec = analysis.reconstruction
+    console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
+                  f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
+    for k, rise in enumerate(analysis.rises, start=1):
+        console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
+                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
+    console.print(f"results: {out}")
+    for name in sorted(written):
+        console.print(f"  {written[name].name}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -210,6 +235,22 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: the FMU cache)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_build)
+
+    p = verbs.add_parser("analyze", help="reconstruct a recorded rise from markers: joints, wrench, momentum, ZMP")
+    p.add_argument("markers", help="marker file (.trc or .c3d)")
+    p.add_argument("--forces", help="force plate recording (.csv in the model frame, or .c3d)")
+    p.add_argument("--mass", type=float, required=True, metavar="KG", help="subject mass")
+    p.add_argument("--height", type=float, metavar="M", help="subject height (default: from the markers)")
+    p.add_argument("--marker-map", help="YAML marker map (default: a shipped map that fits the file)")
+    p.add_argument("--lengths", choices=("measured", "table"), default="measured",
+                   help="segment lengths from the markers or from the tables (needs --height)")
+    p.add_argument("--table", choices=("de_leva", "winter"), default="de_leva", help="anthropometric table")
+    p.add_argument("--vertical-axis", choices=("x", "y", "z"), help="lab up axis (default: from the file)")
+    p.add_argument("--cutoff-hz", type=float, default=5.0, help="low-pass cut-off (default 5 Hz)")
+    p.add_argument("--max-gap-frames", type=int, default=10, help="longest marker gap interpolated (default 10)")
+    p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_analyze)
     return top
 
 
