@@ -90,8 +90,11 @@ class ContactSettings:
         Hyper-extension limits: ``q_knee >= knee_min_rad``, ``q_hip <= hip_max_rad``.
     limit_stiffness_nm_rad, limit_damping_nms_rad : float
         One-sided spring and damper beyond a limit.
-    contact_sphere_radius_m : float
-        Radius of the contact spheres; the sphere touches the plane at the body's contact point.
+    seat_sphere_radius_m, foot_sphere_radius_m : float
+        Radii of the contact spheres (buttock, heel and toe), m; in the initial posture a
+        sphere touches its plane at the body's contact point. A contact is lost if the
+        penetration ever reaches the radius (the sphere centre would cross the plane), so
+        the radii are kept well above the static compressions.
     """
 
     seat_height_m: float = 0.45
@@ -110,7 +113,8 @@ class ContactSettings:
     hip_max_rad: float = 0.35
     limit_stiffness_nm_rad: float = 5.0e3
     limit_damping_nms_rad: float = 100.0
-    contact_sphere_radius_m: float = 0.01
+    seat_sphere_radius_m: float = 0.05
+    foot_sphere_radius_m: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,7 @@ class _Contact:
     restitution: float
     friction: float
     friction_velocity_m_s: float
+    radius_m: float
 
 
 class StaticEquilibriumError(ValueError):
@@ -182,21 +187,23 @@ class ExudynBody:
         return self.chain.first_segment + 2
 
     def _define_contacts(self) -> list[_Contact]:
-        p, s, r = self.params, self.settings, self.settings.contact_sphere_radius_m
+        p, s = self.params, self.settings
         contacts = []
+        r = s.seat_sphere_radius_m
         if s.seat_contact:
             # Thigh frame: origin at the knee, axis towards the hip along +y; the seat side of
             # the thigh is -x. The sphere centre sits r inside the body from the contact point.
             local = (-p.seat_contact_offset_m + r, p.thigh.length_m - p.seat_contact_from_hip_m)
             contacts.append(_Contact("seat", BodyPoint(self._thigh, local), s.seat_height_m,
                                      s.seat_stiffness_n_m, s.seat_restitution, s.friction_coefficient,
-                                     s.friction_velocity_m_s))
+                                     s.friction_velocity_m_s, r))
         if self.foot_model == "contact":
+            r = s.foot_sphere_radius_m
             for name, x in (("heel", p.heel_x_m), ("toe", p.toe_x_m)):
                 local = (x, r - p.ankle_height_m)  # foot frame: origin at the ankle
                 contacts.append(_Contact(name, BodyPoint(0, local), 0.0, s.ground_stiffness_n_m,
                                          s.ground_restitution, s.ground_friction_coefficient,
-                                         s.ground_friction_velocity_m_s))
+                                         s.ground_friction_velocity_m_s, r))
         return contacts
 
     def full_coordinates(self, q: np.ndarray) -> np.ndarray:
@@ -206,7 +213,7 @@ class ExudynBody:
     def contact_gap(self, contact: _Contact, z: np.ndarray) -> float:
         """Distance of the sphere from its plane (< 0: penetration), m."""
         centre = self.chain.point(contact.centre, z)[0]
-        return centre[1] - self.settings.contact_sphere_radius_m - contact.plane_y_m
+        return centre[1] - contact.radius_m - contact.plane_y_m
 
     # ------------------------------------------------------------------ statics
     def _static_loads(self, z: np.ndarray, active: list[_Contact]) -> tuple[np.ndarray, np.ndarray]:
@@ -344,7 +351,6 @@ class ExudynBody:
             jointForceVector=list(self._tau)))
 
         ground = mbs.AddObject(ObjectGround())
-        r = s.contact_sphere_radius_m
         half = _PLANE_HALF_SIZE_M
         # Counter-clockwise seen from +y, so the triangle's normal points up.
         plane = exu.Vector3DList([[-half, 0.0, half], [half, 0.0, half], [0.0, 0.0, -2.0 * half]])
@@ -357,7 +363,7 @@ class ExudynBody:
             gap = self.contact_gap(contact, z0)
             data = mbs.AddNode(NodeGenericData(initialCoordinates=[gap, 0.0, 0.0, 0.0], numberOfDataCoordinates=4))
             self._contact_objects[contact.name] = mbs.AddObject(ObjectContactSphereTriangle(
-                markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=r, trianglePoints=plane,
+                markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=contact.radius_m, trianglePoints=plane,
                 includeEdges=0, dynamicFriction=contact.friction, frictionProportionalZone=contact.friction_velocity_m_s,
                 contactStiffness=contact.stiffness_n_m, contactDamping=0.0, impactModel=1,
                 restitutionCoefficient=contact.restitution, minimumImpactVelocity=s.impact_velocity_m_s,
@@ -455,6 +461,14 @@ class ExudynBody:
         force = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Force)
         point = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Position)
         return np.array(force[:2]), np.array(point[:2])
+
+    def check_penetrations(self, z: np.ndarray) -> None:
+        """Raise RuntimeError if a contact sphere sank by its radius (the contact would flip)."""
+        for contact in self._contacts:
+            gap = self.contact_gap(contact, z)
+            if gap <= -0.9 * contact.radius_m:
+                raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact sphere "
+                                   f"radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
 
     @property
     def contact_names(self) -> tuple[str, ...]:

@@ -144,6 +144,7 @@ class BodyPlant:
         """Recompute :attr:`outputs` from the current state."""
         body, out = self.body, self.outputs
         z, dz, ddz = body.state()
+        body.check_penetrations(z)
         motion = body.chain.motion(z, dz, ddz)
         head = body.chain.point(self._head, z)[0]
         names = body.contact_names
