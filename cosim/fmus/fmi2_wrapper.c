@@ -474,7 +474,8 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         return fmi2Error;
     }
 #if SAMPLE_PERIOD_FIXED
-    if (ts != SAMPLE_PERIOD_BUILD) {
+    /* Accept rounding differences such as 1.0 / 1000 versus 0.001 written elsewhere. */
+    if (fabs(ts - SAMPLE_PERIOD_BUILD) > 1e-12 * SAMPLE_PERIOD_BUILD) {
         LOG_ERROR(m, "%s: this model was discretised for sample_period_s = %.17g s and "
                   "cannot run at %.17g s; rebuild it for the new period", MODEL_NAME,
                   (double)SAMPLE_PERIOD_BUILD, ts);

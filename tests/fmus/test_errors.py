@@ -140,6 +140,10 @@ def test_a_model_discretised_for_its_period_rejects_another(fmu_dir, slave_facto
     with pytest.raises(FMICallException):
         slave.fmu.exitInitializationMode()
     assert "discretised for sample_period_s = 0.01" in slave.messages[-1]
+    # the same period computed another way is accepted
+    other = slave_factory(build_fmu(sampled_integrator_spec(0.01), fmu_dir))
+    other.initialize(sample_period_s=0.1 * 0.1)
+    assert 0.1 * 0.1 != 0.01
 
 
 def test_inconsistent_specs_are_rejected_when_building(fmu_dir):
