@@ -105,10 +105,10 @@ def test_integrator_matches_the_hand_computed_sequence(fmu_dir, slave_factory):
         assert outputs == expected_y, f"h = {h_periods} Ts"
 
 
-def test_simulate_fmu_with_output_interval_smaller_and_not_a_multiple(fmu_dir):
+def test_simulate_fmu_with_output_interval_equal_smaller_and_not_a_multiple(fmu_dir):
     ts = 0.01
     path = build_fmu(sampled_integrator_spec(ts), fmu_dir)
-    for h_periods in (Fraction(1, 3), Fraction(5, 2)):
+    for h_periods in (Fraction(1), Fraction(1, 3), Fraction(5, 2)):
         h = float(h_periods) * ts
         result = simulate_fmu(str(path), stop_time=40 * h, output_interval=h,
                               start_values={"u": 2.0}, output=["y"])
