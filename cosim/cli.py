@@ -201,6 +201,46 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+    from .sweep.maps import draw_maps
+    from .sweep.progress import SweepProgress
+
+    console = _console(args.quiet)
+    executor = args.executor or ("dask" if args.scheduler else "local")
+    with SweepProgress(Path(args.sweep).stem, quiet=args.quiet, console=console) as progress:
+        report = run_sweep(args.sweep, args.out, executor=executor, workers=args.workers, scheduler=args.scheduler,
+                           resume=args.resume, progress=progress)
+    rate = 60 * (report.complete + report.failed) / report.wall_s if report.wall_s > 0 else 0.0
+    console.print(f"{report.planned} runs planned, {report.reused} already in the store; ran "
+                  f"{report.complete + report.failed} ([green]{report.complete} complete[/], "
+                  f"[red]{report.failed} failed[/]) in {report.wall_s:.1f} s on {report.workers} workers "
+                  f"({rate:.0f} runs/min)")
+    console.print(f"results: {report.folder} (table.parquet)")
+    for figure in draw_maps(report.folder):
+        console.print(f"  {figure.relative_to(report.folder)}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .sweep.maps import draw_maps
+    from .sweep.store import is_store
+
+    if not is_store(Path(args.folder)):
+        raise ScenarioError(args.folder, "", "not a sweep folder (no sweep.sqlite)")
+    console = _console(args.quiet)
+    for figure in draw_maps(args.folder):
+        console.print(f"{figure}")
+    disagreements = Path(args.folder) / "maps" / "disagreements.json"
+    if disagreements.is_file():
+        import json
+
+        report = json.loads(disagreements.read_text())
+        console.print(f"prediction vs sweep ({report['compared']}): {report['disagreements']} of "
+                      f"{report['points']} points disagree ({disagreements})")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -251,6 +291,22 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)
+
+    p = verbs.add_parser("sweep", help="run a robustness sweep (resumable) and draw its maps")
+    p.add_argument("sweep", help="sweep YAML file")
+    p.add_argument("--out", help="sweep folder (default: results/sweeps/<sweep name>)")
+    p.add_argument("--executor", choices=("serial", "local", "dask"),
+                   help="serial (this process), local (embedded Dask cluster, default) or dask (--scheduler)")
+    p.add_argument("--workers", type=int, metavar="N", help="worker processes of the local cluster (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (tcp://host:8786)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_sweep)
+
+    p = verbs.add_parser("plot", help="redraw a sweep's maps and its comparison with the prediction")
+    p.add_argument("folder", help="sweep folder")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_plot)
     return top
 
 
