@@ -405,8 +405,12 @@ class ExudynBody:
             # Residuals are forces of hundreds of newtons: an absolute 1e-10 is below round-off.
             ti.newton.relativeTolerance = 1e-10
             ti.newton.absoluteTolerance = 1e-7
+            # Contact states (gap, slip) are updated between Newton solves; with a fixed step
+            # the solver must not ask for a smaller one when they keep changing.
             ti.discontinuous.iterationTolerance = 1e-6
             ti.discontinuous.maxIterations = 5
+            ti.discontinuous.ignoreMaxIterations = True
+            ti.discontinuous.useRecommendedStepSize = False
             ti.adaptiveStep = False
             self.solver = exu.MainSolverImplicitSecondOrder()
         self.solver.InitializeSolver(self.mbs, sim)
@@ -420,10 +424,24 @@ class ExudynBody:
 
     def advance_to(self, end_time: float) -> None:
         """Integrate from the current time to ``end_time`` (s) with the internal step."""
-        sim = self.simulation_settings
-        sim.timeIntegration.endTime = end_time
-        self.solver.it.endTime = end_time
-        if not self.solver.SolveSteps(self.mbs, sim):
+        sim, mbs = self.simulation_settings, self.mbs
+        ti = sim.timeIntegration
+        if self.integrator == "rk4":
+            # The explicit solver simply continues when its end time moves.
+            ti.endTime = end_time
+            self.solver.it.endTime = end_time
+        else:
+            # The implicit solver keeps start-of-step data that a moved end time leaves stale
+            # (it then drifts from a one-shot solve); restart it from the current state, with
+            # the current accelerations, over this interval.
+            ti.startTime, ti.endTime = self.time, end_time
+            ti.numberOfSteps = max(1, int(math.ceil((end_time - self.time) / self.internal_step_s - 1e-9)))
+            accelerations = mbs.systemData.GetODE2Coordinates_tt()
+            mbs.systemData.SetSystemState(systemStateList=mbs.systemData.GetSystemState(),
+                                          configuration=exu.ConfigurationType.Initial)
+            self.solver.InitializeSolverInitialConditions(mbs, sim)
+            mbs.systemData.SetODE2Coordinates_tt(accelerations)
+        if not self.solver.SolveSteps(mbs, sim):
             raise RuntimeError(f"Exudyn solver failed between t={self.time:.6f} s and t={end_time:.6f} s")
         self.time = end_time
 
