@@ -73,6 +73,8 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
               "default law: the seat contact is released once the planned normal force falls below this", 0.0),
     Parameter("seat_force_weight", "", 1e-3,
               "default law: weight of the minimum-seat-force term that picks the internal force", 0.0),
+    Parameter("seated_effort_weight", "", 1e-4,
+              "default law, seated: weight (1/(N.m)2) of the joint effort that picks the internal seat force", 0.0),
     Parameter("momentum_weight_seated", "", 1e3,
               "default law: weight of the angular momentum task until seat-off (dominant)", 0.0, True),
     Parameter("momentum_weight_standing", "", 0.05,

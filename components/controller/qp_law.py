@@ -47,10 +47,11 @@ from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, VAR
 from components.controller.references import minimum_jerk, sigmoid
 
 N_VARIABLES = 8
-N_ROWS = 15
-#: Joint range the default law keeps (rad): no knee hyperextension, hip extension limited.
+N_ROWS = 16
+#: Joint range the default law keeps (rad): no knee hyperextension, hip within its range.
 KNEE_MIN_RAD = 0.0
 HIP_MAX_RAD = 0.3
+HIP_MIN_RAD = -2.8
 JOINT_LIMIT_RATE = 10.0
 #: Relative floor of the damped inverse in Λ = (J M⁻¹ Jᵀ)†.
 PINV_DAMPING = 1e-7
@@ -236,6 +237,7 @@ class QpLaw:
         seated = self._seated > 0.5
         default = ca.logic_not(paper)
         ddq, a = z[0:3], z[3:5]
+        seat_hold_flag = ca.logic_and(default, seated)
         slack, foot_slack, joint_slack = z[5], z[6], z[7]
 
         # ---- cost
@@ -247,7 +249,10 @@ class QpLaw:
         grad = (-k["w1"] * h["lam1"] * k["j1"].T * k["b1"]
                 - k["w2"] * h["lam2"] * h["j21"].T * b2_corrected
                 - k["w3"] * h["n"].T @ M @ h["n"] @ k["posture"])
-        seat_linear = ca.if_else(default, _param(p, "seat_force_weight") * t["weight"], 0.0)
+        # The minimum-seat-force term grows with the sigmoid: at rest the internal force is
+        # the one of least joint effort (relaxed sitting), then the load moves to the feet.
+        onset = sigmoid(self._time, _param(p, "momentum_onset_s"), _param(p, "momentum_duration_s"))
+        seat_linear = ca.if_else(default, _param(p, "seat_force_weight") * t["weight"] * onset, 0.0)
         H = ca.diagcat(hess, SEAT_REGULARISATION * ca.SX.eye(2), ca.diag(ca.DM(SLACK_QUADRATIC)))
         g = ca.vertcat(grad, seat_linear, seat_linear, ca.DM(SLACK_LINEAR))
 
@@ -256,6 +261,12 @@ class QpLaw:
         js, js_drift, seat_pos = seat.jacobian(q), seat.drift(q, dq), seat.value(q)
         lam = edges @ a
         tau = M @ ddq + t["N"] - t["G"] - js.T @ lam
+        # Seated (default law): ½ w ‖τ‖², the effort that picks the internal seat force at rest.
+        effort = ca.if_else(seat_hold_flag, _param(p, "seated_effort_weight") * (1 - onset), 0.0)
+        tau_matrix = ca.jacobian(tau, z)
+        tau_offset = ca.substitute(tau, z, ca.DM.zeros(N_VARIABLES))
+        H = H + effort * tau_matrix.T @ tau_matrix
+        g = g + effort * tau_matrix.T @ tau_offset
         lam_contact = ca.inv(js @ t["m_inv"] @ js.T)
         edge_inverse = ca.inv(edges)
         mom = b.momentum_at_origin
@@ -295,9 +306,10 @@ class QpLaw:
             tau / tau_max,                                          # 8-10 torque limits, as fractions
             xi_dot + gamma * (xi - params.heel_x_m) + slack,        # 11 ξ stays ahead of the heel
             -xi_dot + gamma * (params.toe_x_m - xi) + slack,        # 12 and behind the toe
-            # 13-14 joint range as a critically damped barrier: q̈ + 2ω q̇ + ω² (q − limit) ≥ 0.
+            # 13-15 joint range as a critically damped barrier: q̈ + 2ω q̇ + ω² (q − limit) ≥ 0.
             ddq[1] + 2 * JOINT_LIMIT_RATE * dq[1] + JOINT_LIMIT_RATE**2 * (q[1] - KNEE_MIN_RAD) + joint_slack,
             -ddq[2] - 2 * JOINT_LIMIT_RATE * dq[2] + JOINT_LIMIT_RATE**2 * (HIP_MAX_RAD - q[2]) + joint_slack,
+            ddq[2] + 2 * JOINT_LIMIT_RATE * dq[2] + JOINT_LIMIT_RATE**2 * (q[2] - HIP_MIN_RAD) + joint_slack,
         )
         A = ca.jacobian(rows, z)
         offset = ca.substitute(rows, z, ca.DM.zeros(N_VARIABLES))
@@ -314,7 +326,7 @@ class QpLaw:
             when(default, 0.0, inf), when(default, 0.0, inf),
             (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0),
             when(viability, 0.0, inf), when(viability, 0.0, inf),
-            when(default, 0.0, inf), when(default, 0.0, inf),
+            when(default, 0.0, inf), when(default, 0.0, inf), when(default, 0.0, inf),
         ]
         lo = ca.vertcat(*[lo for lo, _ in bounds])
         hi = ca.vertcat(*[hi for _, hi in bounds])
