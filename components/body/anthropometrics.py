@@ -359,10 +359,12 @@ def seated_posture(params: BodyParameters, seat_height_m: float = 0.45, trunk_an
     trunk_angle_rad : float
         Absolute HAT angle, rad (0 upright, < 0 leaning forward, per ``docs/conventions.md``).
     knee_angle_rad : float, optional
-        ``q_knee``, rad. Default: the thighs lie flat (horizontal) on the seat.
+        ``q_knee``, rad. Default: the thighs lie flat (horizontal) on the seat; if the legs
+        are too short for that, the shanks are vertical and the thighs slope down to the knees.
     seat_front_x_m : float, optional
-        x of the seat's front edge, m. The thigh underside must not dip below the seat
-        between the hip and this edge; by default the seat reaches the knee.
+        x of the seat's front edge, m. The thigh underside must not sink into the seat by
+        more than ``THIGH_SOFT_TISSUE_M`` between the hip and this edge; by default the seat
+        reaches ``SEAT_DEPTH_FRACTION`` of the way from the buttock contact to the knee.
 
     Returns
     -------
@@ -383,11 +385,18 @@ def seated_posture(params: BodyParameters, seat_height_m: float = 0.45, trunk_an
         # thigh axis, so the knee is at seat height + offset.
         knee_y = seat_height_m + params.seat_contact_offset_m
         cos_ankle = (knee_y - params.ankle_height_m) / shank
-        if not -1e-12 <= cos_ankle <= 1.0:
-            raise ValueError(f"seat_height_m={seat_height_m:.3f} m: the feet cannot reach the ground with the thighs "
-                             f"flat (knee at {knee_y:.3f} m, shank reaches {params.ankle_height_m + shank:.3f} m)")
-        q_ankle = -math.acos(min(cos_ankle, 1.0))  # knee ahead of the ankle
-        q_knee = 0.5 * math.pi - q_ankle
+        if cos_ankle < -1e-12:
+            raise ValueError(f"seat_height_m={seat_height_m:.3f} m: the seat is below the knees of a subject "
+                             f"sitting with the thighs flat")
+        if cos_ankle <= 1.0:
+            q_ankle = -math.acos(cos_ankle)  # knee ahead of the ankle
+            q_knee = 0.5 * math.pi - q_ankle
+        else:
+            # The legs are too short for flat thighs: shanks vertical, thighs sloping down to
+            # the knees, the buttock on the seat.
+            q_ankle = 0.0
+            q_knee = _root(lambda k: seat_contact_point(params, np.array([0.0, k, 0.0]))[1] - seat_height_m,
+                           0.5 * math.pi - 1.2, 0.5 * math.pi, "seat_height_m", seat_height_m)
     else:
         q_knee = float(knee_angle_rad)
 
@@ -407,8 +416,28 @@ def seated_posture(params: BodyParameters, seat_height_m: float = 0.45, trunk_an
         # Of several roots, the one with the thigh closest to horizontal is the seated one.
         q_ankle = min(roots, key=lambda a: abs(a + q_knee - 0.5 * math.pi))
     q = np.array([q_ankle, q_knee, trunk_angle_rad - q_ankle - q_knee])
-    _check_on_seat(params, q, seat_height_m, seat_front_x_m)
+    try:
+        _check_on_seat(params, q, seat_height_m, seat_front_x_m)
+    except ValueError as error:
+        if knee_angle_rad is not None:
+            raise
+        raise ValueError(f"seat_height_m={seat_height_m:.3f} m: too high for this subject's legs ({error})") from None
     return q
+
+
+def _root(function, low: float, high: float, name: str, value: float) -> float:
+    """Root of ``function`` bracketed in [low, high] (rad), or a ValueError naming ``name``."""
+    from scipy.optimize import brentq
+
+    if np.sign(function(low)) == np.sign(function(high)):
+        raise ValueError(f"{name}={value:.3f}: the feet cannot reach the ground from this seat")
+    return brentq(function, low, high, xtol=1e-14)
+
+
+#: Soft tissue under the thigh that may be compressed by the seat, m.
+THIGH_SOFT_TISSUE_M = 0.03
+#: Default seat depth ahead of the buttock contact, as a fraction of the way to the knee.
+SEAT_DEPTH_FRACTION = 0.5
 
 
 def _check_on_seat(params: BodyParameters, q: np.ndarray, seat_height_m: float, seat_front_x_m: float | None) -> None:
@@ -421,11 +450,12 @@ def _check_on_seat(params: BodyParameters, q: np.ndarray, seat_height_m: float, 
                          f"is in front of the seat's edge")
     # The underside is a straight line from below the hip to below the knee; being linear it
     # is lowest at one of its ends over the seat.
-    forward_end = params.thigh.length_m - params.seat_contact_from_hip_m
+    forward_end = SEAT_DEPTH_FRACTION * (params.thigh.length_m - params.seat_contact_from_hip_m)
     if seat_front_x_m is not None and toward_knee[0] > 1e-12:
-        forward_end = min(forward_end, (seat_front_x_m - contact[0]) / toward_knee[0])
+        forward_end = max(0.0, (seat_front_x_m - contact[0]) / toward_knee[0])
+        forward_end = min(forward_end, params.thigh.length_m - params.seat_contact_from_hip_m)
     for s in (-params.seat_contact_from_hip_m, forward_end):
         depth = seat_height_m - (contact[1] + s * toward_knee[1])
-        if depth > 1e-3:
+        if depth > THIGH_SOFT_TISSUE_M:
             raise ValueError(f"knee_angle_rad={q[1]:.3f} rad: the thigh sinks {1000 * depth:.0f} mm into the seat; "
                              f"choose a larger knee angle or give seat_front_x_m")
