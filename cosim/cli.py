@@ -194,7 +194,8 @@ def cmd_analyze(args) -> int:
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
         console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
-                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
+                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
+                      + ("" if rise.complete else " (cut by the recording's edge)"))
     console.print(f"results: {out}")
     for name in sorted(written):
         console.print(f"  {written[name].name}")

@@ -35,13 +35,18 @@ CHAIR_RELEASE_FRACTION = 0.02
 
 @dataclass(frozen=True)
 class Rise:
-    """One sit-to-stand, times in s from the start of the recording."""
+    """One sit-to-stand, times in s from the start of the recording.
+
+    ``complete`` is False when the rise runs into the start or the end of the recording (its
+    onset or standing time is then the record's edge, not an event).
+    """
 
     onset_s: float
     seat_off_s: float
     standing_s: float
     peak_hip_velocity_m_s: float
     seat_off_source: str = "kinematics"
+    complete: bool = True
 
     @property
     def flexion_momentum_s(self) -> float:
@@ -142,8 +147,9 @@ def detect_movements(time_s: np.ndarray, hip_height_m: np.ndarray, hat_angle_rad
             released = np.nonzero(np.asarray(chair_force_y_n)[onset:standing + 1] < CHAIR_RELEASE_FRACTION * weight_n)[0]
             if released.size:
                 seat_off, source = onset + int(released[0]), "chair force"
+        complete = 0 < onset and standing < len(time_s) - 1
         rises.append(Rise(float(time_s[onset]), float(time_s[seat_off]), float(time_s[standing]),
-                          float(velocity[peak]), source))
+                          float(velocity[peak]), source, complete))
     return rises, sits
 
 

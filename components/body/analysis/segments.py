@@ -127,7 +127,7 @@ def parameters_from_lengths(mass_kg: float, lengths: SegmentLengths, height_m: f
     table : {"de_leva", "winter"}
     """
     height = lengths.standing_height_m if height_m is None else height_m
-    if not math.isfinite(height) or not 1.0 <= height <= 2.5:
+    if height_m is None and not (math.isfinite(height) and 1.0 <= height <= 2.5):
         raise ValueError(f"standing height from the markers is {height:.2f} m, outside 1.0-2.5 m: check the units and "
                          "the marker map")
     return with_segment_lengths(BodyParameters.from_subject(mass_kg, height, table), lengths)

@@ -47,6 +47,7 @@ def rise_metrics(analysis: Analysis) -> list[dict]:
             "movement_onset_s": _value(rise.onset_s, "s"),
             "seat_off_s": _value(rise.seat_off_s, "s"),
             "seat_off_source": rise.seat_off_source,
+            "complete": rise.complete,
             "standing_s": _value(rise.standing_s, "s"),
             "rise_time_s": _value(rise.duration_s, "s"),
             "phase_flexion_momentum_s": _value(rise.flexion_momentum_s, "s"),
