@@ -25,7 +25,7 @@ import numpy as np
 from components.body.anthropometrics import BodyParameters
 
 #: Points whose position, Jacobian and J̇q̇ the model exposes, in the order of ``points``.
-POINT_NAMES = ("ankle", "knee", "hip", "head", "seat", "com", "shank_com", "thigh_com", "hat_com")
+POINT_NAMES = ("ankle", "knee", "hip", "head", "seat", "com", "shank_com", "thigh_com", "hat_com", "heel", "toe")
 
 
 def _axis(angle: ca.SX) -> ca.SX:
@@ -81,8 +81,8 @@ class SymbolicBody:
     energy : casadi.Function
         ``(q, dq) -> (kinetic, potential)`` in J, potential zero at y = 0.
     points : dict of str to PointTask
-        Planar points (2 rows): ankle, knee, hip, head vertex, seat contact, whole-body CoM and
-        segment CoMs.
+        Planar points (2 rows): ankle, knee, hip, head vertex, seat contact, whole-body CoM,
+        segment CoMs, and the (fixed) heel and toe.
     angular_momentum : PointTask
         The centroidal row (1 row): angular momentum about the CoM ``L = A(q) q̇`` (kg·m²/s);
         ``value`` is not a position here, so it is ``(q, dq) -> L``; ``jacobian`` is A(q)
@@ -139,8 +139,12 @@ class SymbolicBody:
         self.G = ca.Function("gravity", [q], [gravity], ["q"], ["G"])
         self.energy = ca.Function("energy", [q, dq], [kinetic, potential], ["q", "dq"], ["kinetic", "potential"])
 
+        # Heel and toe are welded to the ground: constant, with zero Jacobians and drifts.
+        heel = ca.vertcat(params.heel_x_m, 0.0) + 0 * q[0]
+        toe = ca.vertcat(params.toe_x_m, 0.0) + 0 * q[0]
         exprs = dict(ankle=ankle, knee=knee, hip=hip, head=head, seat=seat, com=com,
-                     shank_com=segment_coms[0], thigh_com=segment_coms[1], hat_com=segment_coms[2])
+                     shank_com=segment_coms[0], thigh_com=segment_coms[1], hat_com=segment_coms[2],
+                     heel=heel, toe=toe)
         self.points = {name: self._position_task(name, exprs[name]) for name in POINT_NAMES}
 
         # Absolute velocities of the moving bodies (feet contribute nothing: they are at rest).

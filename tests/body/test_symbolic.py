@@ -65,6 +65,9 @@ def test_seated_geometry_follows_the_conventions(body):
     np.testing.assert_allclose(pos["seat"], pos["hip"] + [p.seat_contact_from_hip_m, -p.seat_contact_offset_m], atol=1e-14)
     # Shank leaning forward means q_ankle < 0 moves the knee forward.
     assert body.position("knee", [-0.3, 0, 0])[0] > 0
+    # Heel and toe are welded to the ground.
+    np.testing.assert_array_equal(body.position("heel", [0.3, 1.0, -1.0]), [p.heel_x_m, 0.0])
+    np.testing.assert_array_equal(body.jacobian("toe", [0.3, 1.0, -1.0]), np.zeros((2, 3)))
 
 
 def test_single_pendulum_limit():
