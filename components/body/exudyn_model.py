@@ -186,6 +186,11 @@ class ExudynBody:
     def _hat(self) -> int:
         return self.chain.first_segment + 2
 
+    @property
+    def head_point(self) -> BodyPoint:
+        """The head vertex, on the HAT axis at its full length from the hip."""
+        return BodyPoint(self._hat, (0.0, self.params.hat.length_m))
+
     def _define_contacts(self) -> list[_Contact]:
         p, s = self.params, self.settings
         contacts = []

@@ -24,7 +24,6 @@ import numpy as np
 
 from components.body.anthropometrics import BodyParameters, seated_posture
 from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
-from components.body.kinematics import BodyPoint
 from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
 
 #: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
@@ -112,7 +111,6 @@ class BodyPlant:
         else:
             q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
         self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)
-        self._head = BodyPoint(self.body.chain.first_segment + 2, (0.0, params.hat.length_m))
         self._weight = params.total_mass_kg * params.gravity_m_s2
         self.outputs = np.zeros(len(OUTPUT_NAMES))
         self.update_outputs()
@@ -146,7 +144,7 @@ class BodyPlant:
         z, dz, ddz = body.state()
         body.check_penetrations(z)
         motion = body.chain.motion(z, dz, ddz)
-        head = body.chain.point(self._head, z)[0]
+        head = body.chain.point(body.head_point, z)[0]
         names = body.contact_names
         chair = np.zeros(3)
         if "seat" in names:
