@@ -178,3 +178,20 @@ def test_c3d_markers_and_force_platform(synthetic, tmp_path):
     assert analysis.plate.wrench == pytest.approx(zero_phase_lowpass(truth, RATE_HZ), abs=0.1)
     model_error = np.sqrt(np.mean((analysis.motion.wrench - analysis.plate.wrench)[inside] ** 2, axis=0))
     assert np.all(model_error[:2] < 0.03 * weight)
+
+
+def test_plug_in_gait_names_pick_the_plug_in_gait_map(synthetic, tmp_path):
+    renamed = {"r_ankle": "RANK", "L_ankle": "LANK", "r_knee": "RKNE", "L_knee": "LKNE", "R_HJC": "RHJC",
+               "L_HJC": "LHJC", "R_Shoulder": "RSHO", "L_Shoulder": "LSHO"}
+    path = write_trc(tmp_path / "pig.trc", [renamed[n] for n in synthetic.names], synthetic.positions_m, RATE_HZ)
+    analysis = analyze_recording(path, MASS_KG)
+    assert analysis.marker_map.name == "plug_in_gait"
+    assert np.sqrt(np.mean(np.degrees(analysis.motion.q - synthetic.rise.q) ** 2, axis=0)).max() < 1.0
+
+
+def test_not_a_trc_file(tmp_path, capsys):
+    bad = tmp_path / "empty.trc"
+    bad.write_text("hello\n")
+    assert "not a TRC file" in _one_line_error(capsys, bad)
+    missing = tmp_path / "absent.c3d"
+    assert "no such file" in _one_line_error(capsys, missing)

@@ -86,6 +86,9 @@ def summarize(analysis: Analysis) -> dict:
     quiet = [{"start_s": float(a.markers.time_s[i]), "stop_s": float(a.markers.time_s[j - 1]),
               "force_y_bw": float(a.motion.wrench[i:j, 1].mean() / weight)} for i, j in quiet_windows(a)]
     zmp = a.zmp_x[a.zmp_valid > 0.5]
+    inside = float(np.mean((zmp >= p.heel_x_m) & (zmp <= p.toe_x_m))) if zmp.size else None
+    # The model's feet are welded at O; how far the measured ankle wandered from it.
+    ankle_drift = a.landmarks["ankle"] - np.array([0.0, p.ankle_height_m])
     return {
         "markers": a.markers.source,
         "forces": None if a.plate is None else a.plate.source,
@@ -104,6 +107,8 @@ def summarize(analysis: Analysis) -> dict:
                            "residual_rms_mean_m": _value(rec.residual_rms_m.mean(), "m"),
                            "residual_max_m": _value(rec.residual_max_m.max(), "m"),
                            "per_landmark_rms_m": rec.landmark_rms_m,
+                           "ankle_drift_rms_m": _value(np.sqrt(np.mean(np.sum(ankle_drift**2, axis=1))), "m"),
+                           "ankle_drift_max_m": _value(np.max(np.linalg.norm(ankle_drift, axis=1)), "m"),
                            "gap_filled_frames": a.filled_frames},
         "filter": {"type": "Butterworth, zero phase", "order": a.options.filter_order,
                    "cutoff_hz": a.options.cutoff_hz},
@@ -112,6 +117,7 @@ def summarize(analysis: Analysis) -> dict:
         "quiet_windows": quiet,
         "mean_vertical_force_bw": _value(a.motion.wrench[:, 1].mean() / weight, "BW"),
         "zmp_range_m": None if zmp.size == 0 else [float(zmp.min()), float(zmp.max())],
+        "zmp_inside_base_of_support_fraction": _value(inside),
         "base_of_support_m": [p.heel_x_m, p.toe_x_m],
         "plate": plate_agreement(a),
     }
