@@ -23,6 +23,7 @@ import re
 import signal
 import threading
 import time
+import warnings
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -175,8 +176,12 @@ class DaskExecutor(Executor):
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.worker.daemon": False}):
             if scheduler is None:
+                # the scheduler's HTTP endpoint moves to a free port when 8787 is taken: not news
+                warnings.filterwarnings("ignore", message="Port 8787 is already in use", category=UserWarning)
                 self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                             processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                                             processes=True, dashboard_address=None,
+                                             # the driver reports lost workers itself, as run failures
+                                             silence_logs=logging.CRITICAL)
                 self.client = Client(self._cluster)
             else:
                 self.client = Client(scheduler)
@@ -242,7 +247,10 @@ class DaskExecutor(Executor):
                 future = self.client.submit(run_on_worker, task, key=f"run-{task.key[:20]}-{attempts[task.key]}",
                                             pure=False)
                 inflight[future] = (task, time.time())
-            done, _ = wait(list(inflight), timeout=0.2, return_when="FIRST_COMPLETED")
+            try:
+                done, _ = wait(list(inflight), timeout=0.2, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # none finished in this interval
+                done = set()
             for future in done:
                 task, submitted = inflight.pop(future)
                 started = self._started.pop(task.key, None)
@@ -270,8 +278,9 @@ class DaskExecutor(Executor):
                 del inflight[future]
                 self._started.pop(task.key, None)
                 future.cancel()
-                self._restart(started[1])
-                yield failed(task, f"timeout after {task.timeout_s:g} s", started[0])
+                # a restart takes seconds (a new process imports the stack): do not stall the others
+                threading.Thread(target=self._restart, args=(started[1],), daemon=True).start()
+                yield failed(task, f"timeout after {task.timeout_s:g} s", started[0], task.timeout_s)
 
 
 def make_executor(kind: str, workers: int | None = None, scheduler: str | None = None) -> Executor:

@@ -284,6 +284,46 @@ def check_against_base(spec: SweepSpec, base_raw: dict, source: str) -> dict:
     return fixed
 
 
+def check_assembly(spec: SweepSpec, fixed: dict, base_file: Path, source: str) -> None:
+    """Assemble the system at every value of each axis (the others at their first value).
+
+    The schema cannot know the components' variables: this catches, before any run, a key
+    such as ``components.ctrl.parameters.kpp`` that names no parameter of the FMU.
+    """
+    from ..system import assemble
+
+    axes = spec.all_axes()
+    first = {name: _endpoints(axis)[0] for name, axis in axes.items()}
+    checked: set[str] = set()
+    for where, group in (("axes", spec.axes), ("group", spec.group)):
+        for name, axis in group.items():
+            for i, value in enumerate(_endpoints(axis)):
+                chosen = {**first, name: value}
+                overrides = {k: v for n, v in chosen.items() for k in axes[n].keys}
+                raw = apply_overrides(fixed, overrides, source)
+                ident = repr(sorted(overrides.items(), key=lambda kv: kv[0]))
+                if ident in checked:
+                    continue
+                checked.add(ident)
+                try:
+                    assemble(validate(raw, str(base_file)), base_file.parent, str(base_file)).close()
+                except ScenarioError as exc:
+                    # blame the axis that sets the key the scenario complains about
+                    culprit = next((n for n, a in axes.items() if any(exc.key.startswith(k) for k in a.keys)), name)
+                    kind = "group" if culprit in spec.group else "axes"
+                    index = 0 if culprit != name else i
+                    at = (f"{kind}.{culprit}.values[{index}]" if axes[culprit].range is None
+                          else f"{kind}.{culprit}.range")
+                    raise ScenarioError(source, at, f"{_reason(exc)} (base scenario {spec.base})") from None
+
+
+def _endpoints(axis: AxisSpec) -> list[Any]:
+    """The values to check of an axis: all discrete values, or both ends of a range."""
+    if axis.range is not None and axis.num is None:
+        return [float(axis.range[0]), float(axis.range[1])]
+    return [value for _, value in axis.labelled_values()]
+
+
 def _reason(exc: ScenarioError) -> str:
     return f"{exc.key}: {exc.message}" if exc.key else exc.message
 
@@ -307,4 +347,6 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, dict, Path]:
         raise ScenarioError(source, "base", f"file not found: {base_file}")
     base_raw = load_raw(base_file)
     validate(base_raw, str(base_file))
-    return spec, check_against_base(spec, base_raw, source), base_file
+    fixed = check_against_base(spec, base_raw, source)
+    check_assembly(spec, fixed, base_file, source)
+    return spec, fixed, base_file

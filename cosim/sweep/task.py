@@ -59,12 +59,12 @@ class RunOutcome:
     host: str = ""
 
 
-def failed(task: RunTask, reason: str, started: float | None = None) -> RunOutcome:
+def failed(task: RunTask, reason: str, started: float | None = None, wall_s: float | None = None) -> RunOutcome:
     """An outcome for a run that did not finish (the worker died, a timeout, ...)."""
     now = time.time()
     started = now if started is None else started
     return RunOutcome(key=task.key, status="failed", error=reason, success=False if task.success else None,
-                      started=started, wall_s=now - started)
+                      started=started, wall_s=now - started if wall_s is None else wall_s)
 
 
 def _plain(value: Any) -> Any:

@@ -1,0 +1,51 @@
+"""The demo servo's period × latency sweep on 2 worker processes, its maps and the linear boundary."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+
+from cosim.cli import main
+from cosim.sweep.demo_prediction import _loop_parameters, max_stable_feedback_steps, spectral_radius
+from cosim.sweep.store import Store
+
+
+def test_sweep_on_two_workers_draws_maps_with_the_linear_boundary(demo_sweep, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", str(demo_sweep), "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    table = pd.read_parquet(out / "table.parquet")
+    assert len(table) == 6 and (table["status"] == "complete").all()
+    assert list(table.columns[:3]) == ["run_index", "period_s", "latency_s"]
+    # no latency: the loop settles at the set point; 40 ms with a 10 ms controller: it rings
+    first = table.set_index(["period_s", "latency_s"])
+    assert first.loc[(0.002, 0.0), "stable"] and abs(first.loc[(0.002, 0.0), "final_error_m"]) < 1e-3
+    assert not first.loc[(0.01, 0.04), "stable"] and not first.loc[(0.01, 0.04), "success"]
+    maps = out / "maps"
+    assert {p.name for p in maps.glob("*.png")} == {"map_success.png", "map_final_error_m.png",
+                                                     "map_overshoot.png", "map_stable.png"}
+    boundary = pd.read_csv(maps / "boundary.csv")
+    assert list(boundary["period_s"]) == [0.002, 0.01]
+    assert 0.02 < boundary["latency_s"].iloc[1] < 0.04 < boundary["latency_s"].iloc[0] + 0.005
+    report = json.loads((maps / "disagreements.json").read_text())
+    assert report["points"] == 6 and report["disagreements"] == 0
+
+    for png in maps.glob("*.png"):
+        png.unlink()
+    assert main(["plot", str(out), "--quiet"]) == 0
+    assert len(list(maps.glob("*.png"))) == 4, "cosim plot redraws the maps from the store"
+
+
+def test_prediction_puts_the_boundary_between_simulated_stable_and_unstable(demo_sweep, tmp_path):
+    """At a 2 ms controller period the linear loop loses stability between 40 and 50 ms of latency,
+    as the simulated sweep of scenarios/sweep_demo_latency.yaml shows."""
+    out = tmp_path / "out"
+    assert main(["sweep", str(demo_sweep), "--executor", "serial", "--out", str(out), "--quiet"]) == 0
+    with Store(out) as store:
+        scenario = store.plan()["scenario"].iloc[0]
+    p = _loop_parameters(scenario)
+    assert p["period_s"] == 0.002 and p["feedback_steps"] == 0
+    assert spectral_radius(p) < 1.0
+    steps = max_stable_feedback_steps(p, 100)
+    assert 40 <= steps < 50
+    assert spectral_radius(p, steps) < 1.0 <= spectral_radius(p, steps + 1)
