@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import MASS_KG, RATE_HZ
+from synthetic_recording import MASS_KG, RATE_HZ
 
 from components.body.analysis import AnalysisOptions, analyze_recording, read_markers, write_trc
 from components.body.analysis.dynamics import inverse_dynamics

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import MASS_KG, RATE_HZ, make_recording
+from synthetic_recording import MASS_KG, make_recording
 
 from components.body.analysis import analyze_recording
 from components.body.analysis.dynamics import inverse_dynamics
