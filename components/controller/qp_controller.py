@@ -57,7 +57,7 @@ MEMORY_OFFSET = 6
 DIAGNOSTIC_OUTPUTS = (
     Port("seat_normal_force", "N", 0.0, "planned hip-chair normal force on the subject"),
     Port("seat_tangential_force", "N", 0.0, "planned hip-chair tangential force (+x) on the subject"),
-    Port("qp_status", "", 0.0, "0: solution accepted, 1: solve failed, last torques held"),
+    Port("qp_status", "", 0.0, "0: solution accepted, 1: solve failed, 2: non-finite input; last torques held"),
     Port("qp_failures", "", 0.0, "failed solves since the start"),
     Port("active_set_size", "", 0.0, "active constraints (bounds and rows, equalities included)"),
     Port("momentum_rate_error", "N.m", 0.0, "planned minus desired rate of angular momentum at the CoM"),
@@ -100,7 +100,7 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     Returns
     -------
     casadi.Function
-        ``x`` (10,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
+        ``x`` (17,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
         :data:`~components.controller.parameters.QP_PARAMETERS`, ``t`` s; ``y`` = torques (3,)
         N·m followed by :data:`DIAGNOSTIC_OUTPUTS`.
     """
@@ -110,7 +110,11 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     u = ca.MX.sym("u", 6)
     p = ca.MX.sym("p", len(QP_PARAMETERS))
     t = ca.MX.sym("t")
-    q, dq = u[0:3], u[3:6]
+    # A non-finite measurement is not propagated: the law runs on zeros and its result is
+    # discarded (status 2), so that no output ever becomes NaN.
+    inputs_ok = ca.mmin(ca.if_else(ca.fabs(u) < _FINITE, 1, 0)) > 0.5
+    u_safe = ca.if_else(inputs_ok, u, ca.DM.zeros(6))
+    q, dq = u_safe[0:3], u_safe[3:6]
     tau_last, failures = x[0:3], x[3]
     first = x[4] < 0.5
     start = ca.if_else(first, t, x[5])
@@ -132,13 +136,15 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     feasible = ca.mmin(ca.if_else(violation <= allowed, 1, 0)) > 0.5
     finite = ca.mmin(ca.if_else(ca.fabs(z) < _FINITE, 1, 0)) > 0.5
     code = validity_code(p)
-    ok = ca.logic_and(feasible, finite)
+    ok = ca.logic_and(ca.logic_and(feasible, finite), inputs_ok)
+    status = ca.if_else(inputs_ok, ca.if_else(ok, 0, 1), 2)
 
     tau_new, seat_force = law.torques(q, dq, z, p)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), ca.if_else(ok, tau_new, tau_last))
     seat_force = ca.if_else(ok, seat_force, ca.DM.zeros(2))
     z_safe = ca.if_else(ok, z, ca.DM.zeros(z.numel()))
-    momentum_error, head_error, cop_x, xi = law.diagnostics(q, dq, z_safe, *state_args, p)
+    momentum_error, head_error, cop_x, xi = (ca.if_else(inputs_ok, d, 0.0) for d in
+                                             law.diagnostics(q, dq, z_safe, *state_args, p))
 
     paper = p[PARAMETER_INDEX["variant"]] >= 0.5
     release_force = p[PARAMETER_INDEX["seat_release_force_n"]]
@@ -156,7 +162,7 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
         ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
     seat_active = ca.if_else(paper, ca.if_else(seat_y - seat_height <= p[PARAMETER_INDEX["contact_gap_m"]], 1, 0), seated)
     y = ca.vertcat(
-        tau, seat_force[1], seat_force[0], ca.if_else(ok, 0, 1), x_next[3], ca.if_else(ok, active, 0),
+        tau, seat_force[1], seat_force[0], status, x_next[3], ca.if_else(ok, active, 0),
         momentum_error, head_error, cop_x, xi, seat_active, time_s, code, ca.if_else(code > 0, float("nan"), 0.0),
     )
     return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])

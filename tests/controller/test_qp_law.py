@@ -178,3 +178,25 @@ def test_invalid_parameters_are_named():
         assert c == PARAMETER_INDEX[name] + 1
         assert name in describe_error(c)
     assert len(MEMORY) == 11 and N_VARIABLES == 8
+
+
+def test_a_failed_solve_holds_the_last_torques_and_is_counted(body, parameters, seated_q):
+    """A solver stopped after one iteration returns a point that breaks the rows: the step
+    detects it, holds the last torques, flags and counts it; so does a NaN measurement."""
+    from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, make_step
+
+    out = {port.name: 3 + i for i, port in enumerate(DIAGNOSTIC_OUTPUTS)}
+    good = make_step(body, "daqp")
+    crippled = make_step(body, "daqp", {"daqp": {"iter_limit": 1}})
+    u = np.concatenate([seated_q, np.zeros(3)])
+    p = parameters()
+    x = np.array([s.start for s in STATES])
+    x, y = (np.array(v).ravel() for v in good(x, u, p, 0.0))
+    assert y[out["qp_status"]] == 0
+    held = y[:3].copy()
+    for k, (step, u_k, status) in enumerate(((crippled, u, 1), (good, np.where(np.arange(6) == 0, np.nan, u), 2)), 1):
+        x, y = (np.array(v).ravel() for v in step(x, u_k, p, 1e-3 * k))
+        np.testing.assert_array_equal(y[:3], held)
+        assert y[out["qp_status"]] == status
+        assert y[out["qp_failures"]] == k
+        assert np.all(np.isfinite(y))
