@@ -91,14 +91,9 @@ class FmuComponent(Component):
 
     def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
         from fmpy import extract
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
-        from fmpy import calloc, free
+        from fmpy.fmi2 import FMU2Slave
+
+        from .fmi_logging import InstanceCallbacks
 
         self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="cosim-fmu-"))
         cs = self.description.coSimulation
@@ -109,24 +104,14 @@ class FmuComponent(Component):
             instanceName=self.instance_name,
         )
 
-        def logger(_env, _name, status, category, message):
-            text = (message or b"").decode("utf-8", "replace").strip()
-            self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+        def sink(status: int, category: str, message: str) -> None:
+            self._log.append(f"[{_STATUS.get(status, status)}] {message.strip()}")
             del self._log[:-20]
 
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except Exception:  # noqa: BLE001 - unformatted messages are still better than none
-            pass
+        self._callbacks = InstanceCallbacks(sink)
         slave = self._slave
         try:
-            slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+            slave.instantiate(callbacks=self._callbacks.struct, loggingOn=False)
         except Exception as exc:
             raise ComponentError(f"{self.instance_name}: fmi2Instantiate failed{self._last_log()}") from exc
         self._raw = {
@@ -227,6 +212,7 @@ class FmuComponent(Component):
                 slave.freeInstance()
             except Exception:  # noqa: BLE001
                 pass
+            self._callbacks.release()
         if self._unzipped:
             shutil.rmtree(self._unzipped, ignore_errors=True)
             self._unzipped = None

@@ -95,3 +95,32 @@ def test_cli_reports_a_failed_run_in_one_line_with_exit_1(failing_fmu, tmp_path,
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "fmi2DoStep returned Error at t=0.006" in err
+
+
+def test_each_instance_gets_its_own_messages_whatever_else_logs(failing_fmu, gain_fmu, tmp_path):
+    """fmpy's formatting proxy holds one logger per process: messages must still reach the
+    instance that logged them, also after other instances were created and freed."""
+    import gc
+
+    from fmpy import simulate_fmu
+
+    from cosim.components import FmuComponent
+
+    for _ in range(3):  # instances come and go; their callbacks are collected
+        other = FmuComponent(gain_fmu, "other")
+        other.setup(0.0, {})
+        other.terminate()
+        del other
+        gc.collect()
+    simulate_fmu(str(gain_fmu), stop_time=0.01)  # fmpy's own default callbacks in between
+    bystander = FmuComponent(gain_fmu, "bystander")
+    bystander.setup(0.0, {})
+    failing = FmuComponent(failing_fmu, "failing")
+    failing.setup(0.0, {})
+    with pytest.raises(Exception, match="fmi2DoStep returned Error"):
+        for k in range(10):
+            failing.do_step(k * 1e-3, 1e-3)
+    assert failing._log and "non-finite" in failing._log[-1]
+    assert bystander._log == []
+    failing.terminate()
+    bystander.terminate()

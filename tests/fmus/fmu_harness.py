@@ -5,21 +5,14 @@ from __future__ import annotations
 import atexit
 import itertools
 import shutil
-from ctypes import byref
 from functools import lru_cache
 from pathlib import Path
 
 import casadi
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy.logging import addLoggerProxy
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 
+from cosim.fmi_logging import InstanceCallbacks
 from cosim.fmus import FmuSpec, Port
 
 TS = 0.1  # s, sample period of the small test blocks
@@ -34,20 +27,8 @@ def extracted(path: Path) -> str:
     return directory
 
 
-# fmpy's native logger proxy keeps one Python logger per process (the last one installed),
-# so all instances share one set of callbacks and messages are sorted by instance name.
-_MESSAGES: dict[str, list[str]] = {}
-
-
-def _collect(component, instance_name, status, category, message):
-    _MESSAGES.setdefault(instance_name.decode(), []).append(message.decode())
-
-
-_CALLBACKS = fmi2CallbackFunctions()
-_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_collect)
-_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-addLoggerProxy(byref(_CALLBACKS))
+# fmpy's native logger proxy keeps one Python logger per process: every instance gets its
+# callbacks from the project's single dispatcher (cosim.fmi_logging).
 _instance_counter = itertools.count()
 
 
@@ -60,14 +41,15 @@ class Slave:
         self.vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
         self.type = {v.name: v.type for v in self.model_description.modelVariables}
         self.instance_name = f"{instance_name}-{next(_instance_counter)}"
-        self.messages: list[str] = _MESSAGES.setdefault(self.instance_name, [])
+        self.messages: list[str] = []
+        self.callbacks = InstanceCallbacks(lambda status, category, message: self.messages.append(message))
         self.fmu = FMU2Slave(
             guid=self.model_description.guid,
             unzipDirectory=self.unzip_dir,
             modelIdentifier=self.model_description.coSimulation.modelIdentifier,
             instanceName=self.instance_name,
         )
-        self.fmu.instantiate(callbacks=_CALLBACKS)
+        self.fmu.instantiate(callbacks=self.callbacks.struct)
 
     def initialize(self, start_time: float = 0.0, **values) -> None:
         self.fmu.setupExperiment(startTime=start_time)

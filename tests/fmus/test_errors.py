@@ -178,23 +178,28 @@ def test_instantiation_checks_the_guid_and_the_interface_type(probe_fmu, slave_f
     from ctypes import addressof, c_char_p, c_int, c_void_p
 
     from fmpy.fmi2 import FMU2Slave
-    from fmu_harness import _CALLBACKS, _MESSAGES, extracted
+    from fmu_harness import extracted
 
+    from cosim.fmi_logging import InstanceCallbacks
+
+    messages: list[str] = []
+    callbacks = InstanceCallbacks(lambda status, category, message: messages.append(message))
     slave = slave_factory(probe_fmu)  # loads the library and provides the description
     identifier = slave.model_description.coSimulation.modelIdentifier
     wrong_guid = FMU2Slave(guid="{not-this-one}", unzipDirectory=extracted(probe_fmu),
                            modelIdentifier=identifier, instanceName="wrong-guid")
     with pytest.raises(Exception, match="Failed to instantiate"):
-        wrong_guid.instantiate(callbacks=_CALLBACKS)
-    assert "GUID mismatch" in _MESSAGES["wrong-guid"][-1]
+        wrong_guid.instantiate(callbacks=callbacks.struct)
+    assert "GUID mismatch" in messages[-1]
     # FMU2Model would look for Model Exchange functions first: call fmi2Instantiate directly.
     instantiate = slave.fmu.dll.fmi2Instantiate
     instantiate.argtypes = [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int, c_int]
     instantiate.restype = c_void_p
     component = instantiate(b"model-exchange", 0, slave.model_description.guid.encode(), b"",
-                            addressof(_CALLBACKS), 0, 0)
+                            addressof(callbacks.struct), 0, 0)
     assert component is None
-    assert "only Co-Simulation is supported" in _MESSAGES["model-exchange"][-1]
+    assert "only Co-Simulation is supported" in messages[-1]
+    callbacks.release()
 
 
 def test_names_with_quotes_and_non_ascii_reach_messages_intact(fmu_dir, slave_factory):
