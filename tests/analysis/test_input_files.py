@@ -195,3 +195,13 @@ def test_not_a_trc_file(tmp_path, capsys):
     assert "not a TRC file" in _one_line_error(capsys, bad)
     missing = tmp_path / "absent.c3d"
     assert "no such file" in _one_line_error(capsys, missing)
+
+
+def test_c3d_gaps_follow_the_same_policy(synthetic, tmp_path):
+    from c3d_writer import write_c3d
+
+    positions = synthetic.positions_m.copy()
+    positions[100:105, synthetic.names.index("r_knee")] = np.nan
+    path = write_c3d(tmp_path / "gap.c3d", synthetic.names, positions, RATE_HZ, up="+Y")
+    analysis = analyze_recording(path, MASS_KG)
+    assert analysis.markers.vertical_axis == 1 and analysis.filled_frames == {"r_knee": 5}
