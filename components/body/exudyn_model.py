@@ -215,10 +215,14 @@ class ExudynBody:
         """Generalised coordinates ``z`` (n,) for joint angles ``q`` (3,) rad, feet at rest and flat."""
         return np.concatenate([np.zeros(self.n - 3), np.asarray(q, float)])
 
-    def contact_gap(self, contact: _Contact, z: np.ndarray) -> float:
-        """Distance of the sphere from its plane (< 0: penetration), m."""
-        centre = self.chain.point(contact.centre, z)[0]
-        return centre[1] - contact.radius_m - contact.plane_y_m
+    def contact_gap(self, contact: _Contact, z: np.ndarray, frames=None) -> float:
+        """Distance of the sphere from its plane (< 0: penetration), m.
+
+        ``frames`` of the chain at ``z`` (:meth:`PlanarChain.frames`) may be passed to save work.
+        """
+        frames = self.chain.frames(z) if frames is None else frames
+        centre_y = self.chain.point_from(frames[contact.centre.body], contact.centre.local_m)[1]
+        return centre_y - contact.radius_m - contact.plane_y_m
 
     # ------------------------------------------------------------------ statics
     def _static_loads(self, z: np.ndarray, active: list[_Contact]) -> tuple[np.ndarray, np.ndarray]:
@@ -485,13 +489,18 @@ class ExudynBody:
         point = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Position)
         return np.array(force[:2]), np.array(point[:2])
 
-    def check_penetrations(self, z: np.ndarray) -> None:
+    def check_penetrations(self, z: np.ndarray, frames=None) -> None:
         """Raise RuntimeError if a contact sphere sank by its radius (the contact would flip)."""
+        frames = self.chain.frames(z) if frames is None else frames
         for contact in self._contacts:
-            gap = self.contact_gap(contact, z)
+            gap = self.contact_gap(contact, z, frames)
             if gap <= -0.9 * contact.radius_m:
                 raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact sphere "
                                    f"radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
+
+    @property
+    def has_seat(self) -> bool:
+        return "seat" in self._contact_objects
 
     @property
     def contact_names(self) -> tuple[str, ...]:

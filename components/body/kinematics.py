@@ -14,6 +14,7 @@ Generalised coordinates ``z`` follow the foot model:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,16 +57,6 @@ class ChainMotion:
     angular_momentum_com_rate: float
 
 
-def _perp(v: np.ndarray) -> np.ndarray:
-    """``e_z × v`` for a planar vector."""
-    return np.array([-v[1], v[0]])
-
-
-def _rotate(angle: float, v) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
-
-
 class PlanarChain:
     """Foot (fixed or floating), shank, thigh and HAT as a planar serial chain.
 
@@ -103,6 +94,7 @@ class PlanarChain:
             joints.insert(0, (0.0, 0.0))
         self.masses = np.array(masses)
         self.inertias = np.array(inertias)
+        self._mass_list, self._inertia_list = [float(m) for m in masses], [float(i) for i in inertias]
         self.coms = coms
         self.joints = joints
         self.total_mass_kg = params.total_mass_kg
@@ -116,40 +108,52 @@ class PlanarChain:
         """Number of moving bodies."""
         return len(self.masses)
 
-    def _frames(self, z, dz, ddz):
-        """Per moving body: angle, angular velocity and acceleration, joint position/velocity/acceleration."""
-        z = np.asarray(z, float)
-        dz = np.zeros(self.n) if dz is None else np.asarray(dz, float)
-        ddz = np.zeros(self.n) if ddz is None else np.asarray(ddz, float)
-        ankle = np.array([0.0, self.params.ankle_height_m])
-        if self.floating_foot:
-            p, v, a = ankle + z[0:2], dz[0:2].copy(), ddz[0:2].copy()
-            theta, omega, alpha = z[2], dz[2], ddz[2]
-            rel = z[3:6]
-            drel, ddrel = dz[3:6], ddz[3:6]
-        else:
-            p, v, a = ankle, np.zeros(2), np.zeros(2)
-            theta = omega = alpha = 0.0
-            rel, drel, ddrel = z, dz, ddz
+    def frames(self, z, dz=None, ddz=None) -> list[tuple[float, ...]]:
+        """Per moving body: ``(cos, sin, omega, alpha, px, py, vx, vy, ax, ay)`` of its frame.
+
+        The frame's origin is the body's proximal joint; scalar arithmetic, as these small
+        chains are evaluated every communication step and NumPy's per-call cost dominates.
+        """
+        n = self.n
+        z = [float(v) for v in z]
+        dz = [0.0] * n if dz is None else [float(v) for v in dz]
+        ddz = [0.0] * n if ddz is None else [float(v) for v in ddz]
+        px, py = 0.0, self.params.ankle_height_m
+        vx = vy = ax = ay = 0.0
+        theta = omega = alpha = 0.0
         frames = []
         if self.floating_foot:
-            frames.append((theta, omega, alpha, p, v, a))
+            px, py, vx, vy, ax, ay = z[0], py + z[1], dz[0], dz[1], ddz[0], ddz[1]
+            theta, omega, alpha = z[2], dz[2], ddz[2]
+            frames.append((math.cos(theta), math.sin(theta), omega, alpha, px, py, vx, vy, ax, ay))
+            z, dz, ddz = z[3:], dz[3:], ddz[3:]
+        c = s = None
         for k in range(3):
             if k > 0:
-                # The joint sits at the end of the previous segment.
-                d = _rotate(theta, self.joints[self.first_segment + k])
-                p = p + d
-                v = v + omega * _perp(d)
-                a = a + alpha * _perp(d) - omega**2 * d
-            theta, omega, alpha = theta + rel[k], omega + drel[k], alpha + ddrel[k]
-            frames.append((theta, omega, alpha, p, v, a))
+                # The joint sits at the end of the previous segment (along its axis).
+                length = self.joints[self.first_segment + k][1]
+                dx, dy = -s * length, c * length
+                px, py = px + dx, py + dy
+                vx, vy = vx - omega * dy, vy + omega * dx
+                ax, ay = ax - alpha * dy - omega * omega * dx, ay + alpha * dx - omega * omega * dy
+            theta, omega, alpha = theta + z[k], omega + dz[k], alpha + ddz[k]
+            c, s = math.cos(theta), math.sin(theta)
+            frames.append((c, s, omega, alpha, px, py, vx, vy, ax, ay))
         return frames
+
+    @staticmethod
+    def point_from(frame: tuple[float, ...], local: tuple[float, float]) -> tuple[float, ...]:
+        """``(px, py, vx, vy, ax, ay)`` of a point at ``local`` (m) in a frame of :meth:`frames`."""
+        c, s, omega, alpha, px, py, vx, vy, ax, ay = frame
+        dx, dy = c * local[0] - s * local[1], s * local[0] + c * local[1]
+        w2 = omega * omega
+        return (px + dx, py + dy, vx - omega * dy, vy + omega * dx,
+                ax - alpha * dy - w2 * dx, ay + alpha * dx - w2 * dy)
 
     def point(self, point: BodyPoint, z, dz=None, ddz=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration of a body-fixed point, each (2,) in m, m/s, m/s2."""
-        theta, omega, alpha, p, v, a = self._frames(z, dz, ddz)[point.body]
-        d = _rotate(theta, point.local_m)
-        return p + d, v + omega * _perp(d), a + alpha * _perp(d) - omega**2 * d
+        x = self.point_from(self.frames(z, dz, ddz)[point.body], point.local_m)
+        return np.array(x[0:2]), np.array(x[2:4]), np.array(x[4:6])
 
     def point_jacobian(self, point: BodyPoint, z) -> np.ndarray:
         """``(2, n)`` Jacobian of a body-fixed point (velocity is linear in ``dz``)."""
@@ -173,24 +177,26 @@ class PlanarChain:
         """``(n,)`` generalised gravity forces (right-hand side of the equations of motion), N m or N."""
         return sum(m * self.point_jacobian(self.com_point(i), z).T @ self.gravity for i, m in enumerate(self.masses))
 
-    def motion(self, z, dz, ddz) -> ChainMotion:
-        """Whole-body CoM kinematics and centroidal angular momentum at ``(z, dz, ddz)``."""
-        frames = self._frames(z, dz, ddz)
-        positions, velocities, accelerations = [], [], []
-        for (theta, omega, alpha, p, v, a), local in zip(frames, self.coms):
-            d = _rotate(theta, local)
-            positions.append(p + d)
-            velocities.append(v + omega * _perp(d))
-            accelerations.append(a + alpha * _perp(d) - omega**2 * d)
-        m = self.masses
+    def motion(self, z, dz, ddz, frames=None) -> ChainMotion:
+        """Whole-body CoM kinematics and centroidal angular momentum at ``(z, dz, ddz)``.
+
+        ``frames`` from :meth:`frames` of the same state may be passed to save their cost.
+        """
+        frames = self.frames(z, dz, ddz) if frames is None else frames
+        points = [self.point_from(f, local) for f, local in zip(frames, self.coms)]
         total = self.total_mass_kg
-        com = (m @ np.array(positions) + self.static_mass_kg * self.static_com) / total
-        com_v = m @ np.array(velocities) / total
-        com_a = m @ np.array(accelerations) / total
+        static = self.static_mass_kg
+        sums = [0.0] * 6
+        for m, x in zip(self._mass_list, points):
+            for i in range(6):
+                sums[i] += m * x[i]
+        gx = (sums[0] + static * self.static_com[0]) / total
+        gy = (sums[1] + static * self.static_com[1]) / total
         momentum = rate = 0.0
-        for mi, ii, c, vel, acc, frame in zip(m, self.inertias, positions, velocities, accelerations, frames):
-            r = c - com
-            momentum += mi * (r[0] * vel[1] - r[1] * vel[0]) + ii * frame[1]
-            # d/dt of the sum: the terms (v_i − v_G) × m_i v_i add up to zero.
-            rate += mi * (r[0] * acc[1] - r[1] * acc[0]) + ii * frame[2]
-        return ChainMotion(com, com_v, com_a, float(momentum), float(rate))
+        for m, inertia, x, f in zip(self._mass_list, self._inertia_list, points, frames):
+            rx, ry = x[0] - gx, x[1] - gy
+            momentum += m * (rx * x[3] - ry * x[2]) + inertia * f[2]
+            # d/dt of the sum: the terms (v_i - v_G) x m_i v_i add up to zero.
+            rate += m * (rx * x[5] - ry * x[4]) + inertia * f[3]
+        return ChainMotion(np.array([gx, gy]), np.array(sums[2:4]) / total, np.array(sums[4:6]) / total,
+                           momentum, rate)

@@ -130,46 +130,46 @@ class BodyPlant:
         self.body.advance_to(end_time)
         self.update_outputs()
 
-    def inertial_minus_gravity_wrench(self, motion) -> np.ndarray:
+    def inertial_minus_gravity_wrench(self, motion) -> tuple[float, float, float]:
         """``(R_x, R_y, M_O)`` of the inertial minus gravity wrench, N and N m."""
         m = self.params.total_mass_kg
-        g = np.array([0.0, -self.params.gravity_m_s2])
-        force = m * (motion.com_acceleration - g)
-        moment = motion.com[0] * force[1] - motion.com[1] * force[0] + motion.angular_momentum_com_rate
-        return np.array([force[0], force[1], moment])
+        fx = m * float(motion.com_acceleration[0])
+        fy = m * (float(motion.com_acceleration[1]) + self.params.gravity_m_s2)
+        gx, gy = float(motion.com[0]), float(motion.com[1])
+        return fx, fy, gx * fy - gy * fx + motion.angular_momentum_com_rate
 
     def update_outputs(self) -> None:
         """Recompute :attr:`outputs` from the current state."""
-        body, out = self.body, self.outputs
+        body = self.body
         z, dz, ddz = body.state()
-        body.check_penetrations(z)
-        motion = body.chain.motion(z, dz, ddz)
-        head = body.chain.point(body.head_point, z)[0]
-        names = body.contact_names
-        chair = np.zeros(3)
-        if "seat" in names:
-            force, point = body.contact_force("seat")
-            chair = np.array([force[0], force[1], point[0] * force[1] - point[1] * force[0]])
+        chain = body.chain
+        frames = chain.frames(z, dz, ddz)
+        body.check_penetrations(z, frames)
+        motion = chain.motion(z, dz, ddz, frames)
+        head_point = body.head_point
+        head = chain.point_from(frames[head_point.body], head_point.local_m)
+        chair = (0.0, 0.0, 0.0)
+        if body.has_seat:
+            (fx, fy), (px, py) = body.contact_force("seat")
+            chair = (float(fx), float(fy), float(px * fy - py * fx))
         total = self.inertial_minus_gravity_wrench(motion)
         if body.foot_model == "welded":
-            ground = total - chair
+            ground = (total[0] - chair[0], total[1] - chair[1], total[2] - chair[2])
         else:
-            ground = np.zeros(3)
+            gx = gy = gm = 0.0
             for name in ("heel", "toe"):
-                force, point = body.contact_force(name)
-                ground += (force[0], force[1], point[0] * force[1] - point[1] * force[0])
+                (fx, fy), (px, py) = body.contact_force(name)
+                gx, gy, gm = gx + fx, gy + fy, gm + px * fy - py * fx
+            ground = (float(gx), float(gy), float(gm))
         seated = chair[1] > 0.0
-        valid = (not seated) and ground[1] > _LOADED_FRACTION * self._weight and total[1] > _LOADED_FRACTION * self._weight
-        out[0:3], out[3:6], out[6:9] = z[-3:], dz[-3:], ddz[-3:]
-        out[9:11], out[11:13], out[13:15] = motion.com, motion.com_velocity, motion.com_acceleration
-        out[15] = motion.angular_momentum_com
-        out[16:18] = head
-        out[18], out[19], out[20] = chair[1], chair[0], 1.0 if seated else 0.0
-        out[21:24] = chair
-        out[24:27] = ground
-        out[27] = ground[2] / ground[1] if valid else 0.0
-        out[28] = 1.0 if valid else 0.0
-        out[29] = total[2] / total[1] if valid else 0.0
-        if not np.all(np.isfinite(out)):
+        loaded = _LOADED_FRACTION * self._weight
+        valid = (not seated) and ground[1] > loaded and total[1] > loaded
+        values = [*z[-3:], *dz[-3:], *ddz[-3:], *motion.com, *motion.com_velocity, *motion.com_acceleration,
+                  motion.angular_momentum_com, head[0], head[1], chair[1], chair[0], 1.0 if seated else 0.0,
+                  *chair, *ground, ground[2] / ground[1] if valid else 0.0, 1.0 if valid else 0.0,
+                  total[2] / total[1] if valid else 0.0]
+        out = self.outputs
+        out[:] = values
+        if not np.isfinite(out).all():
             bad = [n for n, v in zip(OUTPUT_NAMES, out) if not math.isfinite(v)]
             raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")
