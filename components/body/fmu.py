@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -88,7 +89,7 @@ def _source_hash(options: dict) -> str:
 
 
 def build_body_fmu(out_dir: Path, **options) -> Path:
-    """Build ``body.fmu`` in ``out_dir`` (skipped when an FMU of the same sources exists).
+    """Build the body FMU in ``out_dir``, or return the one built from the same sources and options.
 
     Parameters
     ----------
@@ -101,7 +102,7 @@ def build_body_fmu(out_dir: Path, **options) -> Path:
     Returns
     -------
     Path
-        The FMU file.
+        The FMU file, ``body-<hash>.fmu``.
     """
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
@@ -110,10 +111,10 @@ def build_body_fmu(out_dir: Path, **options) -> Path:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / "body.fmu"
-    stamp = out_dir / "body.fmu.sha256"
-    key = _source_hash(options)
-    if target.exists() and stamp.exists() and stamp.read_text().strip() == key:
+    # The name carries the hash of sources and options: builds with other options or older
+    # sources sit side by side in a shared cache, and an existing file is always current.
+    target = out_dir / f"body-{_source_hash(options)[:16]}.fmu"
+    if target.exists():
         return target
     here = Path(__file__).parent
     with tempfile.TemporaryDirectory(prefix="body_fmu_") as temp:
@@ -127,6 +128,6 @@ def build_body_fmu(out_dir: Path, **options) -> Path:
             shutil.copy2(here / name, package / "body" / name)
         options_file = stage / OPTIONS_FILE
         options_file.write_text(json.dumps(options, sort_keys=True))
-        built = FmuBuilder.build_FMU(script, dest=target, project_files=[package, options_file])
-    stamp.write_text(key)
-    return Path(built)
+        built = FmuBuilder.build_FMU(script, dest=stage / "body.fmu", project_files=[package, options_file])
+        os.replace(built, target)  # atomic: a reader never sees a half-written archive
+    return target

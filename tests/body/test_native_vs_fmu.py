@@ -81,11 +81,12 @@ def test_fmu_and_native_component_give_identical_outputs(body_fmu):
     assert np.ptp(native[:, OUTPUT_NAMES.index("chair_normal_force")]) > 50.0
 
 
-def test_fmu_build_is_cached_by_its_sources(body_fmu):
-    stamp = body_fmu.parent / "body.fmu.sha256"
+def test_fmu_build_is_cached_by_its_sources_and_options(body_fmu):
     mtime = body_fmu.stat().st_mtime_ns
     again = build_body_fmu(body_fmu.parent, foot_model="welded", integrator="rk4")
-    assert again == body_fmu and again.stat().st_mtime_ns == mtime and stamp.exists()
+    assert again == body_fmu and again.stat().st_mtime_ns == mtime
+    other = build_body_fmu(body_fmu.parent, foot_model="contact", integrator="rk4")
+    assert other != body_fmu and other.exists() and body_fmu.exists()
 
 
 def test_fmu_rejects_unknown_build_options(tmp_path):
