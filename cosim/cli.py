@@ -181,14 +181,22 @@ def cmd_analyze(args) -> int:
     from components.body.analysis.output import write_analysis
 
     console = _console(args.quiet)
+    anterior = None
+    if args.anterior:
+        try:
+            anterior = tuple(float(v) for v in args.anterior.split(","))
+        except ValueError:
+            anterior = ()
+        if len(anterior) != 3:
+            raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
-                              table=args.table, vertical_axis=args.vertical_axis)
+                              table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
     out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
-    written = write_analysis(analysis, out)
+    written = write_analysis(analysis, out, args.format)
     rec = analysis.reconstruction
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
@@ -289,6 +297,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--vertical-axis", choices=("x", "y", "z"), help="lab up axis (default: from the file)")
     p.add_argument("--cutoff-hz", type=float, default=5.0, help="low-pass cut-off (default 5 Hz)")
     p.add_argument("--max-gap-frames", type=int, default=10, help="longest marker gap interpolated (default 10)")
+    p.add_argument("--anterior", metavar="X,Y,Z", help="lab direction the subject faces, e.g. 1,0,0 (write --anterior=-1,0,0 for a "
+                   "leading minus; default: from the data)")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="trajectory table format")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

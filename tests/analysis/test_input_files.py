@@ -205,3 +205,20 @@ def test_c3d_gaps_follow_the_same_policy(synthetic, tmp_path):
     path = write_c3d(tmp_path / "gap.c3d", synthetic.names, positions, RATE_HZ, up="+Y")
     analysis = analyze_recording(path, MASS_KG)
     assert analysis.markers.vertical_axis == 1 and analysis.filled_frames == {"r_knee": 5}
+
+
+def test_given_anterior_direction_and_parquet_output(synthetic, tmp_path, capsys):
+    heading = 0.6
+    direction = f"{np.cos(heading)},0,{np.sin(heading)}"
+    out = tmp_path / "given"
+    code, _, _ = _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--anterior", direction, "--format", "parquet",
+                              "--out", out, "--quiet")
+    assert code == 0
+    frame = pd.read_parquet(out / "trajectories.parquet")
+    assert np.sqrt(np.mean(np.degrees(frame["q_knee"].to_numpy() - synthetic.rise.q[:, 1]) ** 2)) < 1.0
+    # Facing the other way, the mirrored motion fits as well with the knees bending backwards:
+    # refused rather than silently wrong.
+    message = _one_line_error(capsys, synthetic.trc, f"--anterior={-np.cos(heading)},0,{-np.sin(heading)}")
+    assert "knees bend backwards" in message
+    code, _, err = _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--anterior", "1,0")
+    assert code == 2 and err.strip() == "--anterior: 1,0: expected three numbers X,Y,Z (e.g. 1,0,0)"

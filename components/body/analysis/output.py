@@ -45,8 +45,15 @@ def trajectories_frame(analysis: Analysis) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def write_analysis(analysis: Analysis, folder: str | Path) -> dict[str, Path]:
-    """Write ``trajectories.csv``, ``summary.json`` and the figures into ``folder``.
+def write_analysis(analysis: Analysis, folder: str | Path, table_format: str = "csv") -> dict[str, Path]:
+    """Write ``trajectories.csv`` (or ``.parquet``), ``summary.json`` and the figures into ``folder``.
+
+    Parameters
+    ----------
+    analysis : Analysis
+    folder : str or Path
+        Created if needed; existing files of the same names are replaced.
+    table_format : {"csv", "parquet"}
 
     Returns
     -------
@@ -55,8 +62,14 @@ def write_analysis(analysis: Analysis, folder: str | Path) -> dict[str, Path]:
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    written = {"trajectories": folder / "trajectories.csv", "summary": folder / "summary.json"}
-    trajectories_frame(analysis).to_csv(written["trajectories"], index=False, float_format="%.6g")
+    if table_format not in ("csv", "parquet"):
+        raise ValueError(f"table_format must be 'csv' or 'parquet' (got {table_format!r})")
+    written = {"trajectories": folder / f"trajectories.{table_format}", "summary": folder / "summary.json"}
+    table = trajectories_frame(analysis)
+    if table_format == "csv":
+        table.to_csv(written["trajectories"], index=False, float_format="%.6g")
+    else:
+        table.to_parquet(written["trajectories"], index=False)
     written["summary"].write_text(json.dumps(summarize(analysis), indent=2) + "\n", encoding="utf-8")
     for figure in write_figures(analysis, folder):
         written[figure.stem] = figure

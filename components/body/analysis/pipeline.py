@@ -29,6 +29,10 @@ from .sagittal import SagittalFrame, fit_sagittal_frame
 from .segments import SegmentLengths, measure_segment_lengths, parameters_from_lengths, table_lengths
 
 
+#: A median knee angle below minus this means the sagittal plane is mirrored.
+KNEE_HYPEREXTENSION_RAD = np.radians(10.0)
+
+
 @dataclass(frozen=True)
 class AnalysisOptions:
     """Choices of the analysis; the defaults are the paper's.
@@ -49,6 +53,8 @@ class AnalysisOptions:
         Lab up axis; None: from the file (see :mod:`.markers`).
     floor_height_m : float
         Floor level along the lab's vertical axis.
+    anterior : (3,) float or None
+        Lab direction the subject faces; None: found from the data (see :mod:`.sagittal`).
     """
 
     cutoff_hz: float = 5.0
@@ -58,6 +64,7 @@ class AnalysisOptions:
     table: str = "de_leva"
     vertical_axis: str | None = None
     floor_height_m: float = 0.0
+    anterior: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -136,7 +143,11 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
     chosen = choose_marker_map(markers, marker_map)
     lab, filled = landmark_trajectories(markers, chosen, options.max_gap_frames)
     up = markers.vertical_axis if options.vertical_axis is None else "xyz".index(options.vertical_axis.lower()[-1])
-    frame = fit_sagittal_frame(lab, up, options.floor_height_m)
+    try:
+        frame = fit_sagittal_frame(lab, up, options.floor_height_m,
+                                   None if options.anterior is None else np.asarray(options.anterior, float))
+    except ValueError as exc:
+        raise ScenarioError(markers.source, "anterior", str(exc)) from None
     measured = {name: frame.project(p) for name, p in lab.items()}
 
     if options.lengths == "table":
@@ -157,6 +168,10 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
     fitted = tuple(name for name in FITTED if name in measured)
     model = LandmarkModel(body, fitted, lengths.shoulder_from_hip_m)
     reconstruction = reconstruct_joint_angles(model, measured)
+    # Without joint limits, a mirrored plane fits as well with the knees bending backwards.
+    if np.median(reconstruction.q[:, 1]) < -KNEE_HYPEREXTENSION_RAD:
+        raise ScenarioError(markers.source, "anterior", "the knees bend backwards in this plane: the anterior direction "
+                            "is reversed")
     motion = motion_quantities(body, markers.time_s, reconstruction.q, markers.rate_hz,
                                options.cutoff_hz, options.filter_order)
 

@@ -82,8 +82,11 @@ def fit_sagittal_frame(landmarks: dict[str, np.ndarray], vertical_axis: int, flo
         forward = vt[0]
     else:
         forward = horizontal(np.asarray(anterior, float))
+        if not np.linalg.norm(forward) > 1e-9:
+            raise ValueError("the anterior direction must have a horizontal part")
     forward = forward / np.linalg.norm(forward)
-    if np.mean(horizontal(landmarks["knee"] - landmarks["ankle"]) @ forward) < 0:
+    # Only a direction found from the data has an arbitrary sign; a given one is kept.
+    if anterior is None and np.mean(horizontal(landmarks["knee"] - landmarks["ankle"]) @ forward) < 0:
         forward = -forward
     lateral = np.cross(forward, up)
 
