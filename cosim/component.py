@@ -70,7 +70,10 @@ class Component(ABC):
     def setup(self, start_time: float, parameters: Mapping[str, float | int | bool]) -> None:
         """Instantiate, apply parameters and start values, and leave initialisation mode.
 
-        After ``setup`` the outputs are valid for ``start_time``.
+        After ``setup`` the outputs are valid for ``start_time``. A component may also take
+        a keyword ``inputs`` (name → value): the master then passes the initial values of
+        its linked inputs, to be applied before initialisation ends; otherwise it sets them
+        with ``set_real`` right after ``setup``.
         """
 
     @abstractmethod

@@ -89,7 +89,8 @@ class FmuComponent(Component):
 
     # -- life cycle ---------------------------------------------------------------------------
 
-    def setup(self, start_time: float, parameters: Mapping[str, Any]) -> None:
+    def setup(self, start_time: float, parameters: Mapping[str, Any], inputs: Mapping[str, float] | None = None) -> None:
+        """Instantiate, set ``parameters`` before and ``inputs`` during initialisation mode."""
         from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
 
@@ -125,6 +126,8 @@ class FmuComponent(Component):
         for name, value in parameters.items():
             self._set_any(name, value, start_time)
         self._call(slave.enterInitializationMode, "fmi2EnterInitializationMode", start_time)
+        for name, value in (inputs or {}).items():
+            self._set_any(name, value, start_time)
         self._call(slave.exitInitializationMode, "fmi2ExitInitializationMode", start_time)
 
     def _set_any(self, name: str, value: Any, time: float) -> None:

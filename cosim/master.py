@@ -15,6 +15,7 @@ it is due), so latency is counted in base steps whatever the periods.
 
 from __future__ import annotations
 
+import inspect
 import math
 import time as wallclock
 from collections.abc import Callable
@@ -26,7 +27,7 @@ from .component import ComponentError
 from .errors import RunError
 from .links import Link
 from .recorder import Recorder
-from .system import System
+from .system import System, derived_order
 
 
 @dataclass
@@ -55,6 +56,26 @@ class _Slot:
 
 def _nothing() -> None:
     return None
+
+
+def _setup(component, start_time: float, parameters, inputs: dict[str, float]) -> None:
+    """Set a component up with its initial inputs applied before initialisation ends.
+
+    Components whose ``setup`` takes ``inputs`` get them there; for the others they are set
+    right after, before their initial outputs are read.
+    """
+    try:
+        accepts = "inputs" in inspect.signature(component.setup).parameters
+    except (TypeError, ValueError):
+        accepts = False
+    if accepts:
+        component.setup(start_time, parameters, inputs=inputs)
+        return
+    component.setup(start_time, parameters)
+    if inputs:
+        names = list(inputs)
+        component.set_real(np.array([component.reference(n) for n in names], dtype=np.int64),
+                           np.array([inputs[n] for n in names], dtype=float))
 
 
 @dataclass
@@ -86,21 +107,35 @@ class Master:
         total_steps = int(round(scenario.duration_s / h))
         start_clock = wallclock.perf_counter()
 
-        # -- set up every component and lay out the global buffers -----------------------
-        layout = []
-        for name, comp in system.components.items():
+        # -- set up every component, senders first, and lay out the global buffers --------
+        # Components are initialised in the order senders → receivers (cycles broken in
+        # declaration order), each with its linked inputs at the senders' initial outputs, so
+        # that e.g. a filter starts in steady state for the load it really sees at t0.
+        initial_outputs: dict[str, dict[str, float]] = {}
+        layout_by_name = {}
+        for name in derived_order(list(system.components), system.links, through_latency=True):
+            comp = system.components[name]
             spec = scenario.components[name]
+            variables = comp.variables
+            in_names = [v.name for v in variables if v.causality == "input" and v.type == "Real"]
+            out_names = [v.name for v in variables if v.causality == "output" and v.type == "Real"]
+            start_inputs = {n: float(spec.inputs.get(n, variables[comp.reference(n)].start or 0.0)) for n in in_names}
+            for link in system.links:
+                if link.target == name and link.source in initial_outputs:
+                    for s_var, d_var in zip(link.source_vars, link.target_vars):
+                        start_inputs[d_var] = initial_outputs[link.source][s_var]
             try:
-                comp.setup(t0, spec.parameters)
+                _setup(comp, t0, spec.parameters, start_inputs)
+                values = np.zeros(len(out_names))
+                if out_names:
+                    comp.get_real(np.array([comp.reference(v) for v in out_names], dtype=np.int64), values)
             except ComponentError as exc:
                 raise RunError(str(exc)) from None
             except (ValueError, TypeError) as exc:
                 raise RunError(f"component '{name}': setup failed: {exc}") from None
-            variables = comp.variables
-            in_names = [v.name for v in variables if v.causality == "input" and v.type == "Real"]
-            out_names = [v.name for v in variables if v.causality == "output" and v.type == "Real"]
-            starts = [spec.inputs.get(n, variables[comp.reference(n)].start or 0.0) for n in in_names]
-            layout.append((name, comp, in_names, out_names, starts))
+            initial_outputs[name] = dict(zip(out_names, values.tolist()))
+            layout_by_name[name] = (name, comp, in_names, out_names, [start_inputs[n] for n in in_names])
+        layout = [layout_by_name[name] for name in system.components]
         n_in = sum(len(item[2]) for item in layout)
         n_out = sum(len(item[3]) for item in layout)
         self.inputs = inputs = np.zeros(n_in)

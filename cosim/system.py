@@ -259,14 +259,16 @@ def _unit(unit: str | None) -> str:
     return "" if unit in (None, "", "1", "-") else unit
 
 
-def derived_order(names: list[str], links: list[ResolvedLink]) -> list[str]:
-    """Gauss–Seidel order: sources before their receivers; cycles broken in declaration order.
+def derived_order(names: list[str], links: list[ResolvedLink], through_latency: bool = False) -> list[str]:
+    """Senders before their receivers; cycles broken in declaration order.
 
-    Links with latency do not constrain the order (their value is from the past anyway).
+    For the Gauss–Seidel stepping order, links with latency do not constrain the order (their
+    value is from the past anyway); for the initialisation order (``through_latency=True``)
+    they do, since a delayed link still delivers its sender's initial value at first.
     """
     preds = {n: set() for n in names}
     for link in links:
-        if link.timing.delay_steps == 0 and link.source != link.target:
+        if (through_latency or link.timing.delay_steps == 0) and link.source != link.target:
             preds[link.target].add(link.source)
     order: list[str] = []
     remaining = list(names)

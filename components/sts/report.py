@@ -59,19 +59,19 @@ def postprocess(result, folder: Path) -> dict:
         figures.fig5_momentum(rise, folder / "fig5_angular_momentum.png", seat_off),
         figures.cop(rise, folder / "cop.png", plate, seat_off),
     ]
-    drawn += _stick_figures(rise, folder)
+    seat = result.info["scenario"]["components"].get("body", {}).get("parameters", {}).get("seat_height_m", 0.45)
+    drawn += _stick_figures(rise, folder, seat)
     _html(folder / "report.html", result.info, summary, drawn)
     return summary
 
 
-def _stick_figures(rise: Rise, folder: Path) -> list[Path]:
-    try:
-        from components.body import drawing
-    except ImportError:
-        return []
-    strip = drawing.stick_strip(rise.q, rise.time, rise.params, folder / "stick_strip.png")
-    gif = drawing.animate(rise.q, rise.time, rise.params, folder / "motion.gif")
-    return [p for p in (strip, gif) if p is not None]
+def _stick_figures(rise: Rise, folder: Path, seat_height_m: float) -> list[Path]:
+    from components.body import drawing
+
+    strip = drawing.draw_strip(rise.params, rise.time, rise.q, folder / "stick_strip.png",
+                               seat_height_m=seat_height_m, com=rise.com)
+    gif = drawing.animate(rise.params, rise.time, rise.q, folder / "motion.gif", seat_height_m=seat_height_m, com=rise.com)
+    return [strip, gif]
 
 
 def _html(path: Path, info: dict, summary: dict, images: list[Path]) -> None:

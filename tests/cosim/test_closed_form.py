@@ -100,7 +100,11 @@ def test_integrator_slower_than_master_step_integrates_over_its_period(fmu_dir, 
 
 @pytest.mark.parametrize("latency_steps", [0, 3])
 def test_feedback_loop_matches_its_difference_equation(integrator_fmu, gain_fmu, tmp_path, latency_steps):
-    """Integrator with gain −a in feedback: x_{n+1} = x_n + Ts·u_n, u_n = −a·x_{n−2−d}."""
+    """Integrator with gain −a in feedback: x_{n+1} = x_n + Ts·u_n, u_n = −a·x_{n−2−d}.
+
+    Components are initialised senders first with their linked inputs at the senders'
+    initial outputs, so the history before t0 is x_0 throughout.
+    """
     a, x0, steps = 40.0, 1.0, 200
     from cosim.fmus import build_fmu
     from cosim.fmus.library import sampled_integrator_spec
@@ -116,7 +120,8 @@ def test_feedback_loop_matches_its_difference_equation(integrator_fmu, gain_fmu,
     x = [x0]
     published = lambda m: x0 if m <= 0 else x[m - 1]  # noqa: E731 - P_I(m) = x_{m-1}
     for n in range(steps):
-        u = 0.0 if n == 0 else -a * published(n - 1 - d)
+        # the controller was initialised with the plant's initial output: u_0 = -a x_0 too
+        u = -a * published(n - 1 - d)
         x.append(x[n] + TS * u)
     expected = [published(n) for n in range(steps + 1)]
     np.testing.assert_array_equal(frame["plant.y"].to_numpy(), expected)
