@@ -27,6 +27,9 @@ STILL_COM_SPEED_M_S = 0.05
 HOLD_S = 0.5
 SEAT_OFF_HOLD_S = 0.05
 
+#: Task tracking errors a controller may report (diagnostic outputs), with their units.
+TASK_ERRORS = {"momentum_rate_error": "N.m", "head_height_error": "m"}
+
 #: Human reference ranges (healthy adults, self-selected speed) the metrics are held against.
 REFERENCES = {
     "rise_time_s": (1.2, 3.0, "1.2–3.0 s (reported 1.6 ± 0.3; 1.7–2.3)"),
@@ -146,7 +149,7 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
     if controller:
         if "qp_failures" in controller:
             summary["qp_failures"] = metric(int(np.max(controller["qp_failures"])))
-        for name, values in controller.items():
-            if name.endswith("_error"):
-                summary[f"rms_{name}"] = metric(float(np.sqrt(np.mean(np.square(values)))))
+        for name in TASK_ERRORS:
+            if name in controller:
+                summary[f"rms_{name}"] = metric(float(np.sqrt(np.mean(np.square(controller[name])))), TASK_ERRORS[name])
     return summary
