@@ -1,6 +1,7 @@
 """Paper eq. (1): ground + chair wrench = inertial - gravity wrench, along simulated motions."""
 
 import numpy as np
+import pytest
 from drive import JointPD, column, make_body, rise_reference, run
 from reference_lagrangian import reference
 
@@ -25,9 +26,10 @@ def record_residuals(ref, residuals, equations=None):
     return record
 
 
-def test_force_plate_equals_inertial_minus_gravity_wrench_through_seat_off():
+@pytest.mark.parametrize("integrator", ["rk4", "generalized_alpha"])
+def test_force_plate_equals_inertial_minus_gravity_wrench_through_seat_off(integrator):
     ref = reference()
-    body = make_body()
+    body = make_body(integrator=integrator)
     q0 = body.plant.outputs[0:3].copy()
     controller = JointPD(rise_reference(q0), lambda q: -ref.gravity(q))
     residuals, equations = [], []
