@@ -2,6 +2,36 @@
 
 The Exudyn plant, the CasADi model of the controller, the motion analysis and the tests all read
 the same immutable :class:`BodyParameters`. Geometry follows ``docs/conventions.md``.
+
+Tables used (one side of the body; fractions of total mass, of stature, of segment length)
+-----------------------------------------------------------------------------------------
+de Leva P. (1996), Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters,
+J. Biomech. 29(9):1223-1230, Table 4, males (stature 1741 mm); CoM measured from the first
+landmark; radius of gyration about the CoM, sagittal column::
+
+    segment     landmarks     mass %   length mm   CoM %    r_sag %
+    head+neck   VERT-CERV      6.94     242.9      59.76    36.2
+    trunk       CERV-MIDH     43.46     603.3      44.86    37.2
+    upper arm   SJC-EJC        2.71     281.7      57.72    28.5
+    forearm     EJC-WJC        1.62     268.9      45.74    27.6
+    hand        WJC-DAC3       0.61      86.2      79.00    62.8
+    thigh       HJC-KJC       14.16     422.2      40.95    32.9
+    shank       KJC-LMAL       4.33     434.0      44.59    25.5
+    foot        HEEL-TTIP      1.37     258.1      44.15    25.7
+    (trunk split: CERV-XYPH 242.1 mm, used for the crossed arms)
+
+Winter D.A. (2009), Biomechanics and Motor Control of Human Movement, 4th ed., Table 4.1
+(CoM from the proximal landmark, radius of gyration about the CoM) and Fig. 4.1 (lengths)::
+
+    segment            landmarks                  mass    length/H        CoM     r_cm
+    trunk+head+neck    gr. trochanter-glenohum.   0.578   0.818-0.530     0.66    0.503
+    upper arm          glenohumeral-elbow         0.028   0.186           0.436   0.322
+    forearm            elbow-ulnar styloid        0.016   0.146           0.430   0.303
+    hand               wrist-knuckle II           0.006   0.108           0.506   0.297
+    thigh              gr. trochanter-condyles    0.100   0.530-0.285     0.433   0.323
+    shank (leg)        condyles-malleolus         0.0465  0.285-0.039     0.433   0.302
+    foot               (heel-toe length)          0.0145  0.152           0.50    0.475
+    ankle height 0.039 H; hip (trochanter) to vertex 1 - 0.530 H
 """
 
 from __future__ import annotations
