@@ -9,13 +9,18 @@ from components.body.anthropometrics import BodyParameters
 from components.body.exudyn_model import ContactSettings, ExudynBody
 
 
-@pytest.mark.parametrize("foot_model", ["welded", "contact"])
-def test_seated_at_rest_ground_plus_chair_carry_the_weight(foot_model):
-    body = make_body(foot_model=foot_model)
+@pytest.mark.parametrize("foot_model, integrator", [("welded", "rk4"), ("contact", "rk4"),
+                                                   ("welded", "generalized_alpha")])
+def test_seated_at_rest_ground_plus_chair_carry_the_weight(foot_model, integrator):
+    body = make_body(foot_model=foot_model, integrator=integrator)
     params = body.plant.params
     weight = params.total_mass_kg * params.gravity_m_s2
     tau = body.static_torques
+    preload = body.plant.body.initial_contact_forces["seat"]
+    assert body.plant.outputs[column("chair_normal_force")] == pytest.approx(preload, rel=1e-9)
     _, rows = run(body, lambda t, q, dq: tau, 0.5)
+    # Started in static equilibrium: no jump in the contact force.
+    assert np.abs(rows[:, column("chair_normal_force")] - preload).max() <= 1e-6 * preload
     vertical = rows[:, column("ground_fy")] + rows[:, column("chair_fy")]
     assert np.abs(vertical - weight).max() <= 1e-6 * weight
     assert np.abs(rows[:, column("ground_fx")] + rows[:, column("chair_fx")]).max() <= 1e-6 * weight
