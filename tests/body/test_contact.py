@@ -149,3 +149,19 @@ def test_contact_feet_tip_forward_with_the_com_past_the_toes():
     foot_angle = body.plant.body.state()[0][2]
     assert foot_angle < -0.05, "the heel should rise (the foot turns about the toes)"
     assert heel[-1] == 0.0
+
+
+@pytest.mark.parametrize("joint, push_nm", [(1, -100.0), (2, 80.0)])
+def test_hyper_extension_stops_are_stiff_one_sided_springs(joint, push_nm):
+    """Standing, gravity compensated, a torque pushing knee (or hip) past its limit is held by
+    the stop at ``limit + push / stiffness`` (the conventions' signs: knee >= 0, hip <= 0.35)."""
+    ref = reference()
+    stiffness = 5.0e3
+    body = make_body({"start_seated": False, "seat_contact": False, "limit_stiffness_nm_rad": stiffness,
+                      "q_knee_start": 0.05, "q_hip_start": 0.30})
+    limit = (0.0, 0.0, 0.35)[joint]
+    extra = np.zeros(3)
+    extra[joint] = push_nm
+    _, rows = run(body, lambda t, q, dq: -ref.gravity(q) + extra - 30.0 * dq, 1.5)
+    assert rows[-1, joint] == pytest.approx(limit + push_nm / stiffness, abs=2e-4)
+    assert abs(rows[-1, 3 + joint]) < 1e-4  # at rest against the stop (the free joints drift)
