@@ -114,8 +114,9 @@ def main() -> int:
             path = build_body_fmu(Path(temp) / integrator, **options)
             median, spread = repeat(lambda: time_fmu(path, args.steps), args.repeats)
             rows.append(["FMU (fmpy)", foot_model, integrator, "1", f"{us(median):.0f} ± {us(spread):.0f}", "-"])
-    print_table(f"Body: microseconds per {STEP_S * 1e3:g} ms communication step ({args.steps} steps, seated, contacts active)",
-                ["path", "feet", "integrator", "internal step ms", "us/step", "of which SolveSteps us"], rows, out=args.json)
+    title = f"Body: microseconds per {STEP_S * 1e3:g} ms communication step ({args.steps} steps, seated, contacts active)"
+    headers = ["path", "feet", "integrator", "internal step ms", "us/step", "of which SolveSteps us"]
+    print_table(title, headers, rows, out=args.json)
     return 0
 
 

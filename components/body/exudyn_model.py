@@ -239,7 +239,8 @@ class ExudynBody:
         b_a, g_a = normals[actuated], gravity[actuated]
         if active:
             particular = np.linalg.lstsq(c_u, -g_u, rcond=None)[0] if self.n > 3 else np.zeros(len(active))
-            if self.n > 3 and np.abs(c_u @ particular + g_u).max() > 1e-9 * self.chain.total_mass_kg * 9.81:
+            weight = self.chain.total_mass_kg * self.params.gravity_m_s2
+            if self.n > 3 and np.abs(c_u @ particular + g_u).max() > 1e-9 * weight:
                 raise StaticEquilibriumError("the feet cannot balance this posture at rest")
             basis = null_space(c_u) if self.n > 3 else np.eye(len(active))
             if basis.size:
@@ -365,15 +366,17 @@ class ExudynBody:
         plane = exu.Vector3DList([[-half, 0.0, half], [half, 0.0, half], [0.0, 0.0, -2.0 * half]])
         self._contact_objects = {}
         for contact in self._contacts:
-            plane_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0, contact.plane_y_m, 0.0]))
+            plane_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ground,
+                                                         localPosition=[0.0, contact.plane_y_m, 0.0]))
             link = contact.centre.body if n == 3 else contact.centre.body + 2
             sphere_marker = mbs.AddMarker(MarkerKinematicTreeRigid(objectNumber=self.tree, linkNumber=link,
                                                                     localPosition=[*contact.centre.local_m, 0.0]))
             gap = self.contact_gap(contact, z0)
             data = mbs.AddNode(NodeGenericData(initialCoordinates=[gap, 0.0, 0.0, 0.0], numberOfDataCoordinates=4))
             self._contact_objects[contact.name] = mbs.AddObject(ObjectContactSphereTriangle(
-                markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=contact.radius_m, trianglePoints=plane,
-                includeEdges=0, dynamicFriction=contact.friction, frictionProportionalZone=contact.friction_velocity_m_s,
+                markerNumbers=[sphere_marker, plane_marker], nodeNumber=data, sphereRadius=contact.radius_m,
+                trianglePoints=plane, includeEdges=0, dynamicFriction=contact.friction,
+                frictionProportionalZone=contact.friction_velocity_m_s,
                 contactStiffness=contact.stiffness_n_m, contactDamping=0.0, impactModel=1,
                 restitutionCoefficient=contact.restitution, minimumImpactVelocity=s.impact_velocity_m_s,
                 ))
@@ -495,8 +498,8 @@ class ExudynBody:
         for contact in self._contacts:
             gap = self.contact_gap(contact, z, frames)
             if gap <= -0.9 * contact.radius_m:
-                raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact sphere "
-                                   f"radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
+                raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact "
+                                   f"sphere radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
 
     @property
     def has_seat(self) -> bool:
