@@ -222,3 +222,16 @@ def test_given_anterior_direction_and_parquet_output(synthetic, tmp_path, capsys
     assert "knees bend backwards" in message
     code, _, err = _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--anterior", "1,0")
     assert code == 2 and err.strip() == "--anterior: 1,0: expected three numbers X,Y,Z (e.g. 1,0,0)"
+
+
+def test_a_late_plate_is_found_late(synthetic, tmp_path):
+    from components.body.analysis.summary import plate_agreement
+
+    truth = _plate_from_truth(synthetic)
+    late = np.vstack([np.repeat(truth[:1], 7, axis=0), truth[:-7]])  # 70 ms transport delay
+    csv = tmp_path / "late.csv"
+    pd.DataFrame({"time": synthetic.rise.time_s, "force_x": late[:, 0], "force_y": late[:, 1],
+                  "moment_z_ankle": late[:, 2]}).to_csv(csv, index=False)
+    agreement = plate_agreement(analyze_recording(synthetic.trc, MASS_KG, forces=csv))
+    assert agreement["plate_lag_s"]["value"] == pytest.approx(0.07, abs=0.011)
+    assert agreement["force_y_rms_bw_percent_lag_removed"]["value"] < agreement["force_y_rms_bw_percent"]["value"]

@@ -63,18 +63,45 @@ def rise_metrics(analysis: Analysis) -> list[dict]:
     return out
 
 
+#: Largest plate delay looked for, s.
+MAX_PLATE_LAG_S = 0.5
+
+
+def plate_lag_frames(computed: np.ndarray, measured: np.ndarray, max_lag: int) -> int:
+    """Delay (frames, > 0 when the plate is late) that best aligns two (n,) signals."""
+    a = computed - computed.mean()
+    b = measured - measured.mean()
+    n = len(a)
+    lags = range(-min(max_lag, n - 2), min(max_lag, n - 2) + 1)
+    score = [np.dot(a[max(0, -k):n - max(0, k)], b[max(0, k):n - max(0, -k)]) / (n - abs(k)) for k in lags]
+    return int(list(lags)[int(np.argmax(score))])
+
+
 def plate_agreement(analysis: Analysis) -> dict | None:
-    """RMS difference between computed and plate wrench, per channel (N, N, N.m and % BW)."""
+    """Computed against plate wrench: RMS difference per channel, and the plate's delay.
+
+    A plate whose amplifier filters causally (or a clock offset) lags the motion; the delay
+    that best aligns the vertical forces is reported with the RMS differences after it is
+    removed.
+    """
     if analysis.plate is None:
         return None
-    difference = analysis.motion.wrench - analysis.plate.wrench
-    rms = np.sqrt(np.mean(difference**2, axis=0))
+    computed, measured = analysis.motion.wrench, analysis.plate.wrench
     weight = analysis.weight_n
+    lag = plate_lag_frames(computed[:, 1], measured[:, 1], int(round(MAX_PLATE_LAG_S * analysis.markers.rate_hz)))
+    n = len(computed)
+    aligned = measured[max(0, lag):n + min(0, lag)] - computed[max(0, -lag):n - max(0, lag)]
+    rms = np.sqrt(np.mean((computed - measured) ** 2, axis=0))
+    rms_aligned = np.sqrt(np.mean(aligned**2, axis=0))
     return {
         "force_x_rms_n": _value(rms[0], "N"), "force_y_rms_n": _value(rms[1], "N"),
         "moment_z_ankle_rms_nm": _value(rms[2], "N.m"),
         "force_x_rms_bw_percent": _value(100 * rms[0] / weight, "%BW"),
         "force_y_rms_bw_percent": _value(100 * rms[1] / weight, "%BW"),
+        "plate_lag_s": _value(lag / analysis.markers.rate_hz, "s"),
+        "force_x_rms_bw_percent_lag_removed": _value(100 * rms_aligned[0] / weight, "%BW"),
+        "force_y_rms_bw_percent_lag_removed": _value(100 * rms_aligned[1] / weight, "%BW"),
+        "moment_z_ankle_rms_nm_lag_removed": _value(rms_aligned[2], "N.m"),
         "sign": analysis.plate.sign_note,
     }
 
