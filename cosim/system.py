@@ -221,9 +221,9 @@ def _check(scenario: Scenario, components: dict[str, Component], source: str):
                 )
             if s.type != "Real" or d.type != "Real":
                 raise ScenarioError(source, key, f"'{src}.{s_var}' ({s.type}) → '{dst}.{d_var}' ({d.type}): links carry Real signals only")
-            if _unit(s.unit) != _unit(d.unit):
+            if s.unit and d.unit and _unit(s.unit) != _unit(d.unit):
                 raise ScenarioError(
-                    source, key, f"unit mismatch: '{src}.{s_var}' is in '{s.unit or '1'}' but '{dst}.{d_var}' expects '{d.unit or '1'}'"
+                    source, key, f"unit mismatch: '{src}.{s_var}' is in '{s.unit}' but '{dst}.{d_var}' expects '{d.unit}'"
                 )
             if (dst, d_var) in driven:
                 raise ScenarioError(source, f"{key}.to", f"'{dst}.{d_var}' is already driven by {driven[(dst, d_var)]}")
@@ -256,7 +256,12 @@ def _check(scenario: Scenario, components: dict[str, Component], source: str):
 
 
 def _unit(unit: str | None) -> str:
-    return "" if unit in (None, "", "1", "-") else unit
+    """A declared unit, with the spellings of 'dimensionless' made one.
+
+    An FMU variable without a unit attribute declares none (FMI 2.0): it is compatible with
+    any unit, so only two declared, different units are a mismatch.
+    """
+    return "1" if unit in ("1", "-") else unit
 
 
 def derived_order(names: list[str], links: list[ResolvedLink], through_latency: bool = False) -> list[str]:

@@ -33,3 +33,10 @@ def volt_gain_fmu(fmu_dir) -> Path:
     return build_fmu(
         gain_spec(1.0, model_name="volt_gain", input_port=Port("u", "N"), output_port=Port("y", "N")), fmu_dir
     )
+
+
+@pytest.fixture(scope="session")
+def metre_integrator_fmu(fmu_dir) -> Path:
+    """An integrator whose output is in metres, for unit-mismatch checks."""
+    return build_fmu(sampled_integrator_spec(1e-3, model_name="metre_integrator", input_port=Port("u", "m/s"),
+                                             output_port=Port("y", "m")), fmu_dir)

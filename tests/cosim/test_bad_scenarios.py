@@ -36,7 +36,8 @@ CASES = [
     ("input as source", GOOD.replace("from: i.y", "from: i.u"), "links.chain.from", "not an output"),
     ("unknown component in link", GOOD.replace("from: i.y", "from: x.y"), "links.chain.from", "unknown component 'x'"),
     ("not component.variable", GOOD.replace("from: i.y", "from: iy"), "links.chain.from", "component.variable"),
-    ("unit mismatch", GOOD.replace('"GAIN"', '"VOLT_GAIN"'), "links.chain", "unit mismatch"),
+    ("unit mismatch", GOOD.replace('"GAIN"', '"VOLT_GAIN"').replace('"INTEGRATOR"', '"METRE_INTEGRATOR"'),
+     "links.chain", "unit mismatch: 'i.y' is in 'm' but 'g.u' expects 'N'"),
     ("negative latency", GOOD.replace("to: g.u}", "to: g.u, latency_s: -0.01}"), "links.chain.latency_s", "greater than or equal to 0"),
     ("loss probability above 1", GOOD.replace("to: g.u}", "to: g.u, loss_probability: 1.5}"), "links.chain.loss_probability", "less than 1"),
     ("saturation reversed", GOOD.replace("to: g.u}", "to: g.u, saturation: [2, 1]}"), "links.chain.saturation", "min < max"),
@@ -59,10 +60,10 @@ CASES = [
 
 
 @pytest.fixture()
-def write_scenario(tmp_path, integrator_fmu, gain_fmu, volt_gain_fmu):
+def write_scenario(tmp_path, integrator_fmu, gain_fmu, volt_gain_fmu, metre_integrator_fmu):
     def write(text: str):
         path = tmp_path / "broken.yaml"
-        text = (text.replace('"INTEGRATOR"', f'"{integrator_fmu}"').replace('"VOLT_GAIN"', f'"{volt_gain_fmu}"')
+        text = (text.replace('"METRE_INTEGRATOR"', f'"{metre_integrator_fmu}"').replace('"INTEGRATOR"', f'"{integrator_fmu}"').replace('"VOLT_GAIN"', f'"{volt_gain_fmu}"')
                 .replace('"GAIN"', f'"{gain_fmu}"').replace('"SCENARIO"', f'"{path}"'))
         path.write_text(text)
         return path
