@@ -85,7 +85,9 @@ def period_map(p: dict, feedback_steps: int | None = None) -> np.ndarray:
             q_v = measured()
             update[f] = -p["kp"] * q_v[0] - p["kd"] * q_v[1]
             update[f, z] += p["ki"]  # row f is replaced: F is recomputed, not accumulated
-            update[z] = np.eye(size)[z] - p["period_s"] * q_v[0]
+            # without integral action the integrator is disconnected: drop it rather than
+            # leave a harmless but undecidable pole at exactly 1
+            update[z] = np.eye(size)[z] - p["period_s"] * q_v[0] if p["ki"] else 0.0
         move = np.zeros((size, size))
         move[x, x] = a
         move[x, fbuf0 + m - 1] = b  # plant input: the controller output m steps old
@@ -143,16 +145,20 @@ def servo_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str) -> 
     points : DataFrame
         ``grid``'s index; ``stable`` (bool) and ``spectral_radius``.
     boundary : DataFrame
-        ``period_axis`` and ``latency_axis``: the largest stable feedback latency (s) at each
-        period of the grid (from the base step's resolution up to twice the largest latency).
+        The other axis columns (``period_axis`` among them) and ``latency_axis``: the largest
+        stable feedback latency (s) for each of their combinations in the grid (at the base
+        step's resolution, searched up to twice the largest latency).
     """
     radius = [spectral_radius(_loop_parameters(s)) for s in grid["scenario"]]
     points = pd.DataFrame({"stable": [r < 1.0 for r in radius], "spectral_radius": radius}, index=grid.index)
     rows = []
     largest = float(pd.to_numeric(grid[latency_axis]).max())
-    for period, group in grid.groupby(period_axis, sort=True):
+    # one boundary per combination of the other axes (the period, a facet, a gain ...)
+    others = [c for c in grid.columns if c not in ("scenario", latency_axis)]
+    for values, group in grid.groupby(others, sort=True):
         p = _loop_parameters(group["scenario"].iloc[0])
         limit = max(1, int(round(2 * max(largest, p["period_s"]) / p["step_s"])))
         steps = max_stable_feedback_steps(p, limit)
-        rows.append({period_axis: period, latency_axis: np.nan if steps is None else steps * p["step_s"]})
+        rows.append({**dict(zip(others, values if isinstance(values, tuple) else (values,))),
+                     latency_axis: np.nan if steps is None else steps * p["step_s"]})
     return points, pd.DataFrame(rows)

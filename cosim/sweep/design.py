@@ -92,8 +92,11 @@ def plan_runs(spec: SweepSpec) -> list[RunPlan]:
             chosen = dict(point) if facet is None else {**point, facet: choice}
             for replicate in range(spec.replicates):
                 seed = derived_seed(spec.seed, p * spec.replicates + replicate)
-                overrides = {key: value for name, (_, value) in chosen.items() for key in all_axes[name].keys}
-                overrides["seed"] = seed
+                pairs = [(key, value) for name, (_, value) in chosen.items() for key in all_axes[name].keys]
+                # shallow keys first: an axis that swaps a whole component must not undo a
+                # deeper key (its period, a parameter) set by another axis
+                pairs.sort(key=lambda pair: pair[0].count("."))
+                overrides = {"seed": seed, **dict(pairs)}
                 runs.append(RunPlan(
                     index=len(runs),
                     point={name: label for name, (label, _) in chosen.items()},

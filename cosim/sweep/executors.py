@@ -173,8 +173,7 @@ class DaskExecutor(Executor):
         self._cluster = None
         # quieter worker processes: they read this when they import distributed
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
-        with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                              "distributed.worker.daemon": False}):
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
             if scheduler is None:
                 # the scheduler's HTTP endpoint moves to a free port when 8787 is taken: not news
                 warnings.filterwarnings("ignore", message="Port 8787 is already in use", category=UserWarning)

@@ -62,7 +62,8 @@ def _panel(ax, table, metric, x, y, how, prediction, disagreements, facet, value
                       cmap="RdYlGn" if rate else "viridis", interpolation="nearest")
     for (i, j), number in np.ndenumerate(grid):
         if np.isfinite(number):
-            ax.text(j, i, f"{number:.2g}", ha="center", va="center", fontsize=7, color="black" if rate else "white")
+            light = rate or (vmax > vmin and (number - vmin) / (vmax - vmin) > 0.6)  # viridis turns yellow
+            ax.text(j, i, f"{number:.2g}", ha="center", va="center", fontsize=7, color="black" if light else "white")
         if failed[i, j]:
             ax.plot(j, i, marker="x", color="red", markersize=12, markeredgewidth=2)
     numeric = all(isinstance(v, int | float) for v in xs + ys if v is not None)
@@ -70,7 +71,8 @@ def _panel(ax, table, metric, x, y, how, prediction, disagreements, facet, value
         boundary = prediction.boundary
         if facet is not None and facet in boundary:
             boundary = boundary[boundary[facet] == value]
-        curve = boundary.dropna(subset=[x, y]).sort_values(y)
+        # other axes than the map's are aggregated: so is their boundary (mean per row)
+        curve = boundary.dropna(subset=[x, y]).groupby(y, as_index=False)[x].mean().sort_values(y)
         if len(curve):
             px = np.clip([_position(xs, v) for v in curve[x]], -0.5, len(xs) - 0.5)
             py = [_position(ys, v) for v in curve[y]]
@@ -100,7 +102,9 @@ def _label(spec: SweepSpec, name: str | None) -> str:
     if name is None:
         return ""
     axis = spec.all_axes().get(name)
-    return f"{name} ({axis.unit})" if axis is not None and axis.unit else name
+    if axis is None or not axis.unit or name.endswith(f"_{axis.unit}"):
+        return name
+    return f"{name} ({axis.unit})"
 
 
 def run_prediction(store: Store, spec: SweepSpec, table: pd.DataFrame, out: Path) -> tuple[Prediction, pd.DataFrame, dict]:

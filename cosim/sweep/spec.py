@@ -317,6 +317,23 @@ def check_assembly(spec: SweepSpec, fixed: dict, base_file: Path, source: str) -
                     raise ScenarioError(source, at, f"{_reason(exc)} (base scenario {spec.base})") from None
 
 
+def check_hooks(spec: SweepSpec, fixed: dict, source: str) -> None:
+    """The post-processing and prediction functions load (before hours of runs, not after)."""
+    import importlib
+
+    hooks = [("set.postprocess" if "postprocess" in spec.set else "base.postprocess", fixed.get("postprocess"))]
+    if spec.prediction is not None:
+        hooks.append(("prediction.function", spec.prediction.function))
+    for key, reference in hooks:
+        if not reference:
+            continue
+        module, _, name = str(reference).partition(":")
+        try:
+            getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise ScenarioError(source, key, f"cannot load '{reference}': {exc}") from None
+
+
 def _endpoints(axis: AxisSpec) -> list[Any]:
     """The values to check of an axis: all discrete values, or both ends of a range."""
     if axis.range is not None and axis.num is None:
@@ -348,5 +365,6 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, dict, Path]:
     base_raw = load_raw(base_file)
     validate(base_raw, str(base_file))
     fixed = check_against_base(spec, base_raw, source)
+    check_hooks(spec, fixed, source)
     check_assembly(spec, fixed, base_file, source)
     return spec, fixed, base_file

@@ -55,6 +55,8 @@ class Store:
         self.folder = Path(folder)
         self.runs_dir = self.folder / "runs"
         self.runs_dir.mkdir(parents=True, exist_ok=True)
+        for leftover in self.runs_dir.glob(".*"):  # half-written by a driver that was killed
+            shutil.rmtree(leftover, ignore_errors=True)
         self._db = sqlite3.connect(self.folder / DATABASE, timeout=30)
         self._db.execute("PRAGMA journal_mode=WAL")
         # NORMAL is durable across process kills in WAL mode (only power loss may drop commits)

@@ -49,3 +49,40 @@ def test_prediction_puts_the_boundary_between_simulated_stable_and_unstable(demo
     steps = max_stable_feedback_steps(p, 100)
     assert 40 <= steps < 50
     assert spectral_radius(p, steps) < 1.0 <= spectral_radius(p, steps + 1)
+
+
+FACETED = """
+group:
+  controller:
+    key: components.controller
+    values:
+      PID: {fmu: "builtin:demo_controller", parameters: {setpoint: 0.1}}
+      PD: {fmu: "builtin:demo_controller", options: {ki_n_per_m_s: 0.0}, parameters: {setpoint: 0.1}}
+"""
+
+
+def test_controller_swap_as_group_gives_maps_side_by_side(tmp_path):
+    from PIL import Image
+
+    from conftest import demo_sweep_text, write
+
+    text = demo_sweep_text(periods="[0.002, 0.005]", latencies="[0.0, 0.03]", extra=FACETED).replace(
+        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
+        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n  duration_s: 1.5\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(write(tmp_path / "faceted.yaml", text)), "--executor", "serial", "--out", str(out),
+                 "--quiet"]) == 0
+    table = pd.read_parquet(out / "table.parquet")
+    assert list(table["controller"]) == ["PID", "PD"] * 4
+    with Store(out) as store:
+        scenarios = store.plan()["scenario"]
+    pd_controller = scenarios.iloc[3]["components"]["controller"]
+    assert pd_controller["options"] == {"ki_n_per_m_s": 0.0, "sample_period_s": 0.002}, \
+        "the period axis still applies to the swapped-in controller"
+    assert pd_controller["period_s"] == 0.002
+    # without the integral, the spring leaves the steady-state error k r / (kp + k) = 4.8 mm
+    settled = table[(table["latency_s"] == 0.0) & (table["period_s"] == 0.002)].set_index("controller")
+    assert abs(settled.loc["PD", "final_error_m"] - 10 * 0.1 / 210) < 2e-4
+    assert abs(settled.loc["PID", "final_error_m"]) < abs(settled.loc["PD", "final_error_m"])
+    single = Image.open(out / "maps" / "map_success.png").size
+    assert single[0] > 1.6 * single[1], "two panels side by side"

@@ -54,6 +54,16 @@ group:
     assert plans[0].seed == plans[2].seed != plans[1].seed == plans[3].seed
 
 
+def test_a_component_swap_is_applied_before_the_keys_inside_it(tmp_path):
+    text = demo_sweep_text(periods="[0.005]", latencies="[0.0]", extra="""
+group:
+  controller: {key: components.controller, values: {soft: {fmu: "builtin:demo_controller", parameters: {kd: 10.0}}}}
+""")
+    spec, _, _ = load_sweep(write(tmp_path / "swap.yaml", text))
+    keys = list(plan_runs(spec)[0].overrides)
+    assert keys.index("components.controller") < keys.index("components.controller.period_s")
+
+
 GOOD = demo_sweep_text()
 
 # (case, sweep text, key the error names, phrase it holds)
@@ -81,6 +91,10 @@ BAD = [
                                                   "metrics: {x: \"__import__('os')\"}"), "metrics", "may be called"),
     ("unknown map axis", GOOD.replace("x: latency_s", "x: delay_s"), "map.x", "not an axis"),
     ("missing base", GOOD.replace(f"base: {DEMO_SERVO}", "base: nowhere.yaml"), "base", "file not found"),
+    ("prediction that does not load", GOOD.replace("demo_prediction:servo_stability", "demo_prediction:nothing"),
+     "prediction.function", "cannot load"),
+    ("post-processing that does not load", GOOD.replace("demo_metrics:servo_summary", "demo_metrics:nothing"),
+     "set.postprocess", "cannot load"),
     ("axis named like a column", GOOD.replace("  latency_s:\n", "  status:\n"), "axes", "reserved"),
 ]
 
