@@ -68,13 +68,12 @@ MAX_PLATE_LAG_S = 0.5
 
 
 def plate_lag_frames(computed: np.ndarray, measured: np.ndarray, max_lag: int) -> int:
-    """Delay (frames, > 0 when the plate is late) that best aligns two (n,) signals."""
-    a = computed - computed.mean()
-    b = measured - measured.mean()
-    n = len(a)
-    lags = range(-min(max_lag, n - 2), min(max_lag, n - 2) + 1)
-    score = [np.dot(a[max(0, -k):n - max(0, k)], b[max(0, k):n - max(0, -k)]) / (n - abs(k)) for k in lags]
-    return int(list(lags)[int(np.argmax(score))])
+    """Delay (frames, > 0 when the plate is late) minimising the RMS difference of two (n,) signals."""
+    n = len(computed)
+    lags = list(range(-min(max_lag, n // 2), min(max_lag, n // 2) + 1))
+    cost = [np.sqrt(np.mean((measured[max(0, k):n + min(0, k)] - computed[max(0, -k):n - max(0, k)]) ** 2))
+            for k in lags]
+    return lags[int(np.argmin(cost))]
 
 
 def plate_agreement(analysis: Analysis) -> dict | None:
