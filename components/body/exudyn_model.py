@@ -388,6 +388,9 @@ class ExudynBody:
             for coordinate, lower, upper in ((n - 2, s.knee_min_rad, wide), (n - 1, -wide, s.hip_max_rad)):
                 joint_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node, coordinate=coordinate))
                 data = mbs.AddNode(NodeGenericData(initialCoordinates=[0.0, 0.0, 0.0], numberOfDataCoordinates=3))
+                # No spring, damper or friction inside the range; a nonzero friction zone
+                # selects the (here force-free) regularised friction law instead of the
+                # bristle model, which would add a sticking state to the discontinuous iteration.
                 mbs.AddObject(ObjectConnectorCoordinateSpringDamperExt(
                     markerNumbers=[fixed_marker, joint_marker], nodeNumber=data, useLimitStops=True,
                     frictionProportionalZone=1e-3,
