@@ -59,6 +59,9 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("head_kp_per_s2", "", 12.0, "head height task stiffness", 0.0),
     Parameter("head_kd_per_s", "1/s", 7.0, "head height task damping", 0.0),
     Parameter("head_target_height_m", "m", 1.70, "standing head height the head task goes to", 0.0, True),
+    Parameter("head_singular_m_per_rad", "", 0.2,
+              "robust inverse of the head task: it fades out when its Jacobian (m/rad) falls to this "
+              "(near upright); ~0 gives the exact pseudo-inverse", 0.0),
     Parameter("head_rise_duration_s", "s", 1.4,
               "default law: minimum-jerk head reference from seat-off to standing height", 0.0, True),
     Parameter("posture_kp_per_s2", "", 16.0, "joint posture task stiffness toward upright standing", 0.0),

@@ -53,8 +53,11 @@ KNEE_MIN_RAD = 0.0
 HIP_MAX_RAD = 0.3
 HIP_MIN_RAD = -2.8
 JOINT_LIMIT_RATE = 10.0
-#: Relative floor of the damped inverse in Λ = (J M⁻¹ Jᵀ)†.
+#: Damping of Λ₁ = (A M⁻¹ Aᵀ)†, relative to the mean joint inertia (the momentum task is
+#: never singular: A has the body's inertia in it).
 PINV_DAMPING = 1e-7
+#: Floor of the parameter ``head_singular_m_per_rad`` (keeps Λ₂ defined at J₂ = 0).
+HEAD_SINGULAR_FLOOR_M_PER_RAD = 1e-6
 #: Quadratic weight on the seat edge coefficients (body weights²): strict convexity only.
 SEAT_REGULARISATION = 1e-2
 #: Penalties of the slacks (viability m/s, foot rows m, joint limits rad/s²).
@@ -80,15 +83,14 @@ MEMORY = (
 )
 
 
-def robust_task_inertia(j: ca.SX, m_inv: ca.SX, scale: ca.SX) -> ca.SX:
-    """Λ = (J M⁻¹ Jᵀ)† for a one-row task ``j`` (1, 3), damped below ``PINV_DAMPING × scale``.
+def robust_task_inertia(j: ca.SX, m_inv: ca.SX, eps: ca.SX) -> ca.SX:
+    """Λ = (J M⁻¹ Jᵀ)† for a one-row task ``j`` (1, 3), damped below ``eps``.
 
     For one row the singular value decomposition reduces to the scalar ``s = J M⁻¹ Jᵀ``; the
-    damped inverse ``s / (s² + ε²)`` equals 1/s to relative 1e-14 away from the singularity
-    and goes continuously to 0 when the Jacobian vanishes.
+    damped inverse ``s / (s² + ε²)`` is 1/s for s ≫ ε and goes continuously to 0 when the
+    Jacobian vanishes, so that a singular task hands its direction to the next level.
     """
     s = (j @ m_inv @ j.T)[0, 0]
-    eps = PINV_DAMPING * scale
     return s / (s * s + eps * eps)
 
 
@@ -201,6 +203,7 @@ class QpLaw:
         w3 = ca.if_else(paper, 1.0, _param(p, "posture_weight"))
         strict = ca.if_else(standing, _param(p, "strict_after_seat_off"), 1.0)
         return dict(j1=j1, b1=b1, j2=j2, b2=b2, posture=posture, w1=w1, w2=1.0, w3=w3, strict=strict,
+                    head_singular=_param(p, "head_singular_m_per_rad"),
                     lam_dot_ref=lam_dot_ref, head_target_y=ca.if_else(paper, target,
                     ca.if_else(seated, head_y, ref_y)))
 
@@ -214,12 +217,17 @@ class QpLaw:
         """
         M, m_inv, scale = t["M"], t["m_inv"], t["scale"]
         j1, j2 = k["j1"], k["j2"]
-        lam1 = robust_task_inertia(j1, m_inv, scale)
+        mean_inertia = 1.0 / scale
+        lam1 = robust_task_inertia(j1, m_inv, PINV_DAMPING * mean_inertia)
         j1_bar = m_inv @ j1.T * lam1 * k["strict"]
         p1 = ca.SX.eye(3) - j1_bar @ j1
-        lam2 = robust_task_inertia(j2, m_inv, scale)
+        # The head-height task fades out when |J₂| falls to ``head_singular_m_per_rad``: near
+        # upright the head cannot rise any more and the direction belongs to the posture task.
+        head_singular = ca.fmax(k["head_singular"], HEAD_SINGULAR_FLOOR_M_PER_RAD)
+        head_eps = head_singular**2 * ca.trace(m_inv) / 3
+        lam2 = robust_task_inertia(j2, m_inv, head_eps)
         j21 = j2 @ p1
-        lam21 = robust_task_inertia(j21, m_inv, scale)
+        lam21 = robust_task_inertia(j21, m_inv, head_eps)
         j21_bar = m_inv @ j21.T * lam21
         n = p1 - j21_bar @ j21
         return dict(lam1=lam1, j1_bar=j1_bar, p1=p1, lam2=lam2, j21=j21, j21_bar=j21_bar, n=n, M=M)

@@ -38,6 +38,8 @@ def test_default_law_rises_like_a_human(body, step, parameters, seated_q):
     assert 0.2 <= m["seat_off_fraction"] <= 0.5
     assert 1.0 <= m["peak_vertical_bw"] <= 1.6
     assert abs(m["final_head_error_m"]) < 0.01
+    # Quiet standing at the end: upright, CoM over the ankle.
+    assert np.abs(m["final_q"]).max() < 0.03
     heel, toe = body.params.heel_x_m, body.params.toe_x_m
     assert heel - 1e-3 <= m["cop_range"][0] and m["cop_range"][1] <= toe + 1e-3
 

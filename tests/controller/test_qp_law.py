@@ -57,7 +57,9 @@ def inequality_multipliers(problem, sol):
 def test_unconstrained_qp_is_the_dynamically_consistent_pseudo_inverse(body, law, parameters, variant):
     """With no inequality active the QP (eq. 8) gives q̈ = J̄₁b₁ + J̄₂|₁(b₂ − J₂J̄₁b₁) + N q̈ₚ."""
     # The default law is hierarchical after seat-off only when asked to (else task 1 is weighted).
-    p = parameters(variant=VARIANT_PAPER) if variant == "paper" else parameters(strict_after_seat_off=1.0)
+    # The exact pseudo-inverse: the head task's fade-out near upright switched off.
+    exact = dict(head_singular_m_per_rad=0.0)
+    p = parameters(variant=VARIANT_PAPER, **exact) if variant == "paper" else parameters(strict_after_seat_off=1.0, **exact)
     solver = _solver(law, "daqp", None)
     checked = 0
     for _ in range(800):
