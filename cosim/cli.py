@@ -197,6 +197,12 @@ def cmd_analyze(args) -> int:
         raise ScenarioError(args.markers, "subject", str(exc)) from None
     out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
     written = write_analysis(analysis, out, args.format)
+    if args.compare:
+        from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+
+        traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
+        traces += [trace_from_table(table) for table in args.compare]
+        written["compare"] = compare_figure(traces, out / "compare.png")
     rec = analysis.reconstruction
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
@@ -300,6 +306,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--anterior", metavar="X,Y,Z", help="lab direction the subject faces, e.g. 1,0,0 (write --anterior=-1,0,0 for a "
                    "leading minus; default: from the data)")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="trajectory table format")
+    p.add_argument("--compare", action="append", metavar="TABLE",
+                   help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
+                   "aligned at seat-off (repeatable)")
+    p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

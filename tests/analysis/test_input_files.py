@@ -235,3 +235,22 @@ def test_a_late_plate_is_found_late(synthetic, tmp_path):
     agreement = plate_agreement(analyze_recording(synthetic.trc, MASS_KG, forces=csv))
     assert agreement["plate_lag_s"]["value"] == pytest.approx(0.07, abs=0.011)
     assert agreement["force_y_rms_bw_percent_lag_removed"]["value"] < agreement["force_y_rms_bw_percent"]["value"]
+
+
+def test_recorded_and_other_rises_side_by_side(synthetic, tmp_path, capsys):
+    first = tmp_path / "first"
+    assert _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--out", first, "--quiet")[0] == 0
+    second = tmp_path / "second"
+    code, _, _ = _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--out", second, "--quiet",
+                              "--compare", first / "trajectories.csv")
+    assert code == 0 and (second / "compare.png").stat().st_size > 0
+    from components.body.analysis.compare import trace_from_table
+
+    trace = trace_from_table(first / "trajectories.csv")
+    analysis_seat_off = json.loads((first / "summary.json").read_text())["rises"][0]["seat_off_s"]["value"]
+    assert trace.time_s[0] == pytest.approx(-analysis_seat_off, abs=0.011)
+    assert np.mean(trace.force_y_bw) == pytest.approx(1.0)
+    bad = tmp_path / "bad.csv"
+    pd.DataFrame({"time": [0.0], "q_knee": [0.0]}).to_csv(bad, index=False)
+    code, _, err = _analyze_cli(capsys, synthetic.trc, "--mass", MASS_KG, "--out", tmp_path / "third", "--compare", bad)
+    assert code == 2 and err.startswith(f"{bad}: columns: missing q_ankle, q_hip, chair_contact")
