@@ -153,14 +153,17 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
     if options.lengths == "table":
         if height_m is None:
             raise ScenarioError(markers.source, "height", "segment lengths from the tables need the subject's height")
-        params = BodyParameters.from_subject(mass_kg, height_m, options.table)
+        try:
+            params = BodyParameters.from_subject(mass_kg, height_m, options.table)
+        except ValueError as exc:
+            raise ScenarioError(markers.source, "subject", str(exc)) from None
         lengths = table_lengths(params)
     elif options.lengths == "measured":
         lengths = measure_segment_lengths(measured)
         try:
             params = parameters_from_lengths(mass_kg, lengths, height_m, options.table)
         except ValueError as exc:
-            raise ScenarioError(markers.source, "segments", str(exc)) from None
+            raise ScenarioError(markers.source, "subject", str(exc)) from None
     else:
         raise ScenarioError(markers.source, "lengths", f"expected 'measured' or 'table' (got {options.lengths!r})")
 
