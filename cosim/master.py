@@ -218,6 +218,16 @@ class Master:
         report_every = max(1, total_steps // 200)
         profile = self.profile
         clock = wallclock.perf_counter
+
+        def advance(slot: _Slot, t: float) -> None:
+            """One communication step of one component: inputs in, step, outputs out."""
+            started = clock() if profile else 0.0
+            slot.write()
+            slot.step(t, slot.period_s)
+            slot.read()
+            if profile:
+                component_time[slot.name] += clock() - started
+
         stepping_start = clock()
         n = 0
         try:
@@ -244,12 +254,7 @@ class Master:
                         for slot in order:
                             if n % slot.period_steps:
                                 continue
-                            started = clock() if profile else 0.0
-                            slot.write()
-                            slot.step(t, slot.period_s)
-                            slot.read()
-                            if profile:
-                                component_time[slot.name] += clock() - started
+                            advance(slot, t)
                             if not single_rate:
                                 pending[slot.outputs] = scratch[slot.outputs]
                                 slot.pending_step = n + slot.period_steps
@@ -263,12 +268,7 @@ class Master:
                             inputs[dst_index] = link.transfer(n, published[src_index])
                         if last or n % slot.period_steps:
                             continue
-                        started = clock() if profile else 0.0
-                        slot.write()
-                        slot.step(t, slot.period_s)
-                        slot.read()
-                        if profile:
-                            component_time[slot.name] += clock() - started
+                        advance(slot, t)
                         self._check_finite(slot, scratch, t + slot.period_s)
                         published[slot.outputs] = scratch[slot.outputs]
                 if recording:
