@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import time
 from collections.abc import Mapping, Sequence
@@ -14,13 +15,14 @@ class Faulty(Component):
     """Outputs ``y = 1``; at ``at_s`` it does what ``mode`` says.
 
     ``mode``: ``none`` (behaves), ``segfault`` (SIGSEGV to itself), ``abort`` (``os.abort``),
-    ``hang`` (sleeps forever), ``error`` (raises a component error).
+    ``hang`` (sleeps forever), ``spin`` (a regular expression that backtracks for ages, in C,
+    holding the GIL), ``error`` (raises a component error).
     """
 
     kind = "native Python"
 
     def __init__(self, mode: str = "none", at_s: float = 0.005):
-        if mode not in ("none", "segfault", "abort", "hang", "error"):
+        if mode not in ("none", "segfault", "abort", "hang", "spin", "error"):
             raise ValueError(f"unknown mode {mode!r}")
         self.mode = mode
         self.at_s = at_s
@@ -50,5 +52,7 @@ class Faulty(Component):
         elif self.mode == "hang":
             while True:
                 time.sleep(1.0)
+        elif self.mode == "spin":
+            re.match(r"(a+)+$", "a" * 60 + "b")
         elif self.mode == "error":
             raise ComponentError("faulty: failed on request")

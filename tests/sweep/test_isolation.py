@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pandas as pd
+import pytest
 
 from cosim.sweep import run_sweep
 
@@ -41,8 +42,7 @@ def test_crashing_and_hanging_runs_are_marked_failed_with_their_reason(tmp_path)
     assert table.loc["segfault", "error"] == "worker died (signal 11)"
     assert table.loc["abort", "error"] == "worker died (signal 6)"
     assert table.loc["hang", "error"] == "timeout after 5 s" and table.loc["hang", "wall_s"] == 5.0
-    assert table.loc["error", "error"] == "component 'src': faulty: failed on request" or \
-        "failed on request" in table.loc["error", "error"]
+    assert table.loc["error", "error"] == "faulty: failed on request"
     assert (table.loc[["good", "also_good"], "status"] == "complete").all()
     assert (table.loc[["good", "also_good"], "y_final"] == 1.0).all()
     assert table.loc[["segfault", "hang", "abort", "error"], "y_final"].isna().all()
@@ -56,3 +56,18 @@ def test_serial_executor_times_out_a_hang_in_python(tmp_path):
     table = pd.read_parquet(tmp_path / "out" / "table.parquet").set_index("behaviour")
     assert (report.complete, report.failed) == (2, 2)
     assert table.loc["hang", "error"] == "timeout after 1 s"
+
+
+@pytest.mark.slow
+def test_a_hang_that_holds_the_interpreter_lock_is_killed_too(tmp_path):
+    """A worker stuck in C code with the GIL held cannot answer its nanny: it is terminated."""
+    write(tmp_path / "base.yaml", BASE)
+    text = SWEEP.replace("""      segfault: {mode: segfault}
+      hang: {mode: hang}
+      abort: {mode: abort}
+      error: {mode: error}
+""", "      spin: {mode: spin}\n")
+    report = run_sweep(write(tmp_path / "faulty.yaml", text), tmp_path / "out", executor="local", workers=2)
+    table = pd.read_parquet(tmp_path / "out" / "table.parquet").set_index("behaviour")
+    assert (report.complete, report.failed) == (2, 1)
+    assert table.loc["spin", "error"] == "timeout after 5 s"
