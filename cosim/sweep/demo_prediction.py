@@ -23,6 +23,7 @@ import control
 import numpy as np
 import pandas as pd
 
+# the demo FMUs' defaults: what a scenario leaves unset is what the FMU was built with
 from ..fmus.library import _DEMO_CONTROLLER_OPTIONS, _DEMO_PLANT_OPTIONS
 
 

@@ -28,6 +28,7 @@ from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from ..errors import CosimError
 from .resolve import RunTask
 from .task import RunOutcome, execute_task, failed
 
@@ -286,10 +287,13 @@ def make_executor(kind: str, workers: int | None = None, scheduler: str | None =
     """``serial``, ``local`` (embedded Dask cluster) or ``dask`` (needs ``scheduler``)."""
     if kind == "serial":
         return SerialExecutor()
-    if kind == "local":
-        return DaskExecutor(workers=workers)
-    if kind == "dask":
-        if not scheduler:
-            raise ValueError("the dask executor needs --scheduler ADDRESS")
-        return DaskExecutor(scheduler=scheduler)
-    raise ValueError(f"unknown executor '{kind}' (serial, local, dask)")
+    if kind not in ("local", "dask"):
+        raise ValueError(f"unknown executor '{kind}' (serial, local, dask)")
+    if kind == "dask" and not scheduler:
+        raise CosimError("the dask executor needs --scheduler ADDRESS")
+    try:
+        import distributed  # noqa: F401 - only to give a one-line hint when it is missing
+    except ImportError:
+        raise CosimError(f"the {kind} executor needs dask.distributed (pip install 'dask[distributed]'); "
+                         "or use --executor serial") from None
+    return DaskExecutor(workers=workers) if kind == "local" else DaskExecutor(scheduler=scheduler)

@@ -8,7 +8,6 @@ driver writes to the store, and workers on other machines need no shared file sy
 
 from __future__ import annotations
 
-import math
 import os
 import socket
 import tempfile
@@ -137,7 +136,3 @@ def execute_task(task: RunTask) -> RunOutcome:
     outcome.wall_s = time.time() - started
     return outcome
 
-
-def finite_or_none(value: Any) -> Any:
-    """NaN and infinities as None (for JSON); other values unchanged."""
-    return None if isinstance(value, float) and not math.isfinite(value) else value
