@@ -86,3 +86,44 @@ def test_controller_swap_as_group_gives_maps_side_by_side(tmp_path):
     assert abs(settled.loc["PID", "final_error_m"]) < abs(settled.loc["PD", "final_error_m"])
     single = Image.open(out / "maps" / "map_success.png").size
     assert single[0] > 1.6 * single[1], "two panels side by side"
+
+
+def test_disagreements_with_the_prediction_are_listed(tmp_path):
+    from conftest import demo_sweep_text, write
+
+    text = demo_sweep_text(periods="[0.002]", latencies="[0.0, 0.04]").replace(
+        "cosim.sweep.demo_prediction:servo_stability", "pessimist:nothing_is_stable").replace(
+        "  options: {period_axis: period_s, latency_axis: latency_s}\n", "").replace(
+        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
+        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n  duration_s: 1.0\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(write(tmp_path / "p.yaml", text)), "--executor", "serial", "--out", str(out),
+                 "--quiet"]) == 0
+    report = json.loads((out / "maps" / "disagreements.json").read_text())
+    assert report["compared"] == "stable" and report["points"] == 2 and report["disagreements"] == 2
+    assert [row["latency_s"] for row in report["rows"]] == [0.0, 0.04]
+    assert all(row["simulated"] == 1.0 and row["predicted"] is False and row["reason"] == "pessimism"
+               for row in report["rows"])
+    assert not (out / "maps" / "boundary.csv").exists()
+
+
+def test_latin_hypercube_sweep_is_drawn_as_scatter_maps(tmp_path, capsys):
+    from conftest import DEMO_SERVO, write
+
+    text = f"""
+base: {DEMO_SERVO}
+set: {{postprocess: "cosim.sweep.demo_metrics:servo_summary", duration_s: 0.5}}
+design: lhs
+samples: 4
+axes:
+  latency_s: {{key: links.feedback.latency_s, range: [0.0, 0.03], unit: s}}
+  kd: {{key: components.controller.parameters.kd, range: [10.0, 40.0]}}
+metrics: [overshoot]
+"""
+    out = tmp_path / "out"
+    assert main(["sweep", str(write(tmp_path / "lhs.yaml", text)), "--executor", "serial", "--out", str(out),
+                 "--quiet"]) == 0
+    assert (out / "maps" / "map_overshoot.png").is_file()
+    assert len(pd.read_parquet(out / "table.parquet")) == 4
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "not a sweep folder" in capsys.readouterr().err
