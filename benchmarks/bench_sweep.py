@@ -4,10 +4,10 @@ The sweep is the demo servo (scenarios/demo_servo.yaml under the demo metrics ho
 grid of controller period × feedback latency × set point, each run a few seconds of simulated
 time, executed on the embedded Dask cluster and committed to a store in a temporary folder,
 exactly as ``cosim sweep`` does. Rates count the execution phase only (the cluster's start-up
-is reported apart); parallel efficiency is ``rate(2) / (2 rate(1))``. Memory: the resident
+and the workers' first imports are reported apart); parallel efficiency is ``rate(2) / (2 rate(1))``. Memory: the resident
 set size of every worker process, sampled every ``--sample-every`` runs of the long sweep.
 
-Run: ``python benchmarks/bench_sweep.py [--runs 40] [--long-runs 300] [--duration 3]``.
+Run: ``python benchmarks/bench_sweep.py [--runs 100] [--long-runs 300] [--duration 3]``.
 """
 
 from __future__ import annotations
@@ -60,6 +60,14 @@ def worker_rss_mb(executor: DaskExecutor) -> list[float]:
     return sorted(executor.client.run(rss).values())
 
 
+def warm_up() -> None:
+    """Import what a run imports (about 2 s per fresh process), before the clock starts."""
+    import importlib
+
+    for module in ("cosim.run", "cosim.sweep.task", "fmpy", "pyarrow.parquet", "cosim.sweep.demo_metrics"):
+        importlib.import_module(module)
+
+
 def execute(path: Path, workers: int, store_dir: Path, sample_every: int | None = None):
     """Run the sweep at ``path`` on ``workers`` workers; returns timings and RSS samples."""
     spec, base, base_file = load_sweep(path)
@@ -68,6 +76,7 @@ def execute(path: Path, workers: int, store_dir: Path, sample_every: int | None 
     started = time.perf_counter()
     samples = []
     with DaskExecutor(workers=workers) as executor, Store(store_dir) as store:
+        executor.client.run(warm_up)  # workers persist: the steady rate is the one that matters
         ready = time.perf_counter()
         done = 0
         run_started = time.perf_counter()
@@ -82,7 +91,7 @@ def execute(path: Path, workers: int, store_dir: Path, sample_every: int | None 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=40, help="runs of the throughput sweeps")
+    parser.add_argument("--runs", type=int, default=100, help="runs of the throughput sweeps")
     parser.add_argument("--long-runs", type=int, default=300, help="runs of the memory sweep")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run")
     parser.add_argument("--sample-every", type=int, default=50, help="runs between RSS samples")
@@ -98,7 +107,7 @@ def main() -> None:
         rows = [[n, results[n]["runs"], f"{results[n]['startup_s']:.1f}", f"{results[n]['run_s']:.1f}",
                  f"{rate[n]:.0f}", f"{rate[n] / (n * rate[1]):.2f}"] for n in (1, 2)]
         print_table(f"sweep throughput (demo servo, {args.duration:g} s simulated per run)",
-                    ["workers", "runs", "cluster start s", "execution s", "runs/min", "efficiency"], rows,
+                    ["workers", "runs", "cluster start + imports s", "execution s", "runs/min", "efficiency"], rows,
                     args.out / "sweep_throughput.json" if args.out else None)
 
         long_path = sweep_file(tmp, args.long_runs, args.duration)

@@ -140,10 +140,13 @@ def _death_reasons(dask_server=None) -> dict[int, str]:
     return dict(_death_log.reasons) if _death_log is not None else {}
 
 
-def _no_retries(dask_scheduler=None) -> int:
-    """A task whose worker dies fails at once instead of killing the next worker too."""
-    dask_scheduler.allowed_failures = 0
-    return dask_scheduler.allowed_failures
+def _allow_failures(count: int, dask_scheduler=None) -> int:
+    """Set how often a task may lose its worker before it fails; returns the old count.
+
+    Zero: a run that kills its worker fails at once instead of killing the next worker too.
+    """
+    old, dask_scheduler.allowed_failures = dask_scheduler.allowed_failures, count
+    return old
 
 
 def run_on_worker(task: RunTask) -> RunOutcome:
@@ -185,7 +188,8 @@ class DaskExecutor(Executor):
                 self.client = Client(self._cluster)
             else:
                 self.client = Client(scheduler)
-        self.client.run_on_scheduler(_no_retries)
+        # a shared scheduler gets its own setting back on close
+        self._allowed_failures = self.client.run_on_scheduler(_allow_failures, 0)
         _install_death_log()
         self.client.run(_install_death_log, nanny=True)
         self._started: dict[str, tuple[float, str, int]] = {}
@@ -203,6 +207,8 @@ class DaskExecutor(Executor):
     def close(self) -> None:
         try:
             self.client.unsubscribe_topic(START_TOPIC)
+            if self._cluster is None:
+                self.client.run_on_scheduler(_allow_failures, self._allowed_failures)
         except Exception:  # noqa: BLE001 - closing anyway
             pass
         self.client.close()

@@ -37,6 +37,11 @@ def test_serial_local_and_dask_results_are_identical(tmp_path, dask_scheduler):
     }
     assert all(r.complete == 4 and r.failed == 0 for r in reports.values())
     assert reports["local"].workers == reports["dask"].workers == 2
+    from distributed import Client
+
+    with Client(dask_scheduler) as client:
+        assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.allowed_failures) == 3, \
+            "a shared scheduler gets its retry setting back"
     table, frames = _results(tmp_path / "serial")
     assert table["seed"].nunique() == 4, "each replicate of each point has its own seed"
     assert table.groupby("period_s")["final_error_m"].nunique().eq(2).all(), "noise differs between replicates"
