@@ -94,6 +94,10 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}
 
+#: Default torque limits per kg of body mass (both legs), N·m/kg: the table's N·m values are
+#: these times 75 kg; the builders scale them to the internal model's mass.
+TORQUE_LIMIT_PER_KG = {"tau_max_ankle": 200.0 / 75.0, "tau_max_knee": 300.0 / 75.0, "tau_max_hip": 300.0 / 75.0}
+
 
 def parameter_ports(overrides: dict[str, float] | None = None) -> tuple[Port, ...]:
     """FMU parameter ports in vector order; ``overrides`` sets build-time default values."""

@@ -20,7 +20,7 @@ import control
 import numpy as np
 
 from components.body.symbolic import SymbolicBody
-from components.controller.parameters import Parameter, check_defaults, validity_code
+from components.controller.parameters import TORQUE_LIMIT_PER_KG, Parameter, check_defaults, validity_code
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import controller_body
 from components.controller.references import minimum_jerk
@@ -119,7 +119,8 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     """The :class:`FmuSpec` of the PD baseline (LQR weights are build-time options)."""
     model = controller_body(mass_kg, height_m, table, body)
     gain = lqr_gain(model, position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm)
-    defaults = dict(parameters or {})
+    defaults = {name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()}
+    defaults.update(parameters or {})
     check_defaults(defaults, PD_PARAMETERS)
     ports = tuple(r.port(defaults.get(r.name)) for r in PD_PARAMETERS)
     poles = closed_loop_poles(model, gain)

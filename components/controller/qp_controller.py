@@ -21,7 +21,8 @@ import casadi as ca
 
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
-from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, check_defaults, parameter_ports, validity_code
+from components.controller.parameters import (
+    PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_ports, validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_law import MEMORY, QpLaw
 from cosim.fmus.spec import FmuSpec, Port
@@ -190,10 +191,13 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     sample_period_s : float
         Default sample period; the law does not depend on it, so any positive value works.
     parameters : dict, optional
-        Build-time defaults of the tunable parameters (names of ``QP_PARAMETERS``).
+        Build-time defaults of the tunable parameters (names of ``QP_PARAMETERS``). The head
+        target defaults to the model's standing head height and the torque limits to
+        ``TORQUE_LIMIT_PER_KG`` times its mass.
     """
     model = controller_body(mass_kg, height_m, table, body)
     defaults = {"head_target_height_m": float(model.position("head", [0.0, 0.0, 0.0])[1])}
+    defaults.update({name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()})
     defaults.update(parameters or {})
     check_defaults(defaults)
     libraries = ("daqpstat",) if solver == "daqp" else ()

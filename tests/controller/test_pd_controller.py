@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from components.controller.pd_controller import (
-    PD_PARAMETERS, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step)
+    PD_PARAMETERS, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step, pd_controller_spec)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from cosim.component import ComponentError
 from cosim.components import FmuComponent
@@ -45,7 +45,7 @@ def test_pd_fmu_has_the_controller_ports_and_equals_casadi(pd_fmu, body, seated_
         assert names[port.name].causality == "output"
     component.setup(0.0, {})
     step = make_step(body, lqr_gain(body))
-    p = [r.default for r in PD_PARAMETERS]
+    p = [port.start for port in pd_controller_spec().parameters]
     in_refs = np.array([component.reference(port.name) for port in JOINT_STATE_INPUTS])
     out_refs = np.array([component.reference(port.name) for port in TORQUE_OUTPUTS])
     x = np.zeros(len(STATES))

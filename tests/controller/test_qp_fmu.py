@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.controller.parameters import default_vector
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, build_qp_controller, qp_controller_spec
 from cosim.component import ComponentError
@@ -42,7 +41,6 @@ def test_generated_c_equals_the_casadi_step_in_closed_loop(qp_fmu, body, step, s
     """1.5 s of closed loop with the FMU in charge; CasADi shadows it on the same inputs."""
     spec = qp_controller_spec()
     p = np.array([port.start for port in spec.parameters])
-    np.testing.assert_array_equal(p, default_vector({"head_target_height_m": p[7]}))
     outputs = [port.name for port in TORQUE_OUTPUTS + DIAGNOSTIC_OUTPUTS]
     inputs = [port.name for port in JOINT_STATE_INPUTS]
     component = start(qp_fmu)

@@ -182,22 +182,24 @@ def test_invalid_parameters_are_named():
     assert len(MEMORY) == 11 and N_VARIABLES == 8
 
 
-def test_a_failed_solve_holds_the_last_torques_and_is_counted(body, parameters, seated_q):
-    """A solver stopped after one iteration returns a point that breaks the rows: the step
-    detects it, holds the last torques, flags and counts it; so does a NaN measurement."""
-    from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, make_step
+def test_a_failed_solve_holds_the_last_torques_and_is_counted(body, step, parameters, seated_q):
+    """An infeasible QP (seat held still while the joints move, accelerations bounded to
+    ~0) gives a point that breaks the rows: the step holds the last torques, flags and counts
+    it; so does a NaN measurement."""
+    from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES
 
     out = {port.name: 3 + i for i, port in enumerate(DIAGNOSTIC_OUTPUTS)}
-    good = make_step(body, "daqp")
-    crippled = make_step(body, "daqp", {"daqp": {"iter_limit": 1}})
     u = np.concatenate([seated_q, np.zeros(3)])
     p = parameters()
     x = np.array([s.start for s in STATES])
-    x, y = (np.array(v).ravel() for v in good(x, u, p, 0.0))
+    x, y = (np.array(v).ravel() for v in step(x, u, p, 0.0))
     assert y[out["qp_status"]] == 0
     held = y[:3].copy()
-    for k, (step, u_k, status) in enumerate(((crippled, u, 1), (good, np.where(np.arange(6) == 0, np.nan, u), 2)), 1):
-        x, y = (np.array(v).ravel() for v in step(x, u_k, p, 1e-3 * k))
+    moving = np.concatenate([seated_q, [0.5, -0.5, 0.0]])
+    nan_input = np.where(np.arange(6) == 0, np.nan, u)
+    cases = ((moving, parameters(max_joint_acceleration=1e-6), 1), (nan_input, p, 2))
+    for k, (u_k, p_k, status) in enumerate(cases, 1):
+        x, y = (np.array(v).ravel() for v in step(x, u_k, p_k, 1e-3 * k))
         np.testing.assert_array_equal(y[:3], held)
         assert y[out["qp_status"]] == status
         assert y[out["qp_failures"]] == k
