@@ -4,11 +4,12 @@ The path has two minimum-jerk segments from the posture measured at the first sa
 trunk flexes by ``trunk_flexion_rad`` (legs still) so that the CoM comes over the feet, then
 every joint goes to upright standing. The torque is::
 
-    τ = −G(q) + M(q) q̈_ref + gain_scale · K [q_ref − q; q̇_ref − q̇]
+    τ = −r(t) G(q) + M(q) q̈_ref + gain_scale · K [q_ref − q; q̇_ref − q̇]
 
 with K (3, 6) the LQR gain of the gravity-compensated model linearised at upright standing
-(``M₀ δq̈ = u``), computed with python-control at build time. Same port contract as the QP
-controller; limits saturate the torque.
+(``M₀ δq̈ = u``), computed with python-control at build time, and r(t) a minimum-jerk ramp
+from 0 to 1 over the flexion segment (the chair carries the seated body). Same port contract
+as the QP controller; limits saturate the torque.
 """
 
 from __future__ import annotations
@@ -101,7 +102,10 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     q_start = ca.if_else(first, q, x[2:5])
     q_ref, dq_ref, ddq_ref = reference(t - start, q_start, p)
     feedback = p[_INDEX["gain_scale"]] * (ca.DM(gain) @ ca.vertcat(q_ref - q, dq_ref - dq))
-    command = -body.G(q) + body.M(q) @ ddq_ref + feedback
+    # Gravity compensation fades in over the flexion segment: seated at rest the chair, not
+    # the joints, carries the body (full compensation at t = 0 would lift it off at once).
+    ramp, _, _ = minimum_jerk(t - start - p[_INDEX["onset_s"]], 0.0, 1.0, p[_INDEX["flexion_duration_s"]])
+    command = -ramp * body.G(q) + body.M(q) @ ddq_ref + feedback
     limit = ca.vertcat(p[_INDEX["tau_max_ankle"]], p[_INDEX["tau_max_knee"]], p[_INDEX["tau_max_hip"]])
     tau = ca.fmin(ca.fmax(command, -limit), limit)
     code = validity_code(p, PD_PARAMETERS)
