@@ -7,6 +7,7 @@ settings are parameters applied in :meth:`BodyComponent.setup`, as an FMU would 
 from __future__ import annotations
 
 import hashlib
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -15,8 +16,9 @@ from components.body.plant import BodyPlant
 from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
 from cosim.component import Component, ComponentError, Variable
 
-#: Bump when the model's equations or outputs change.
-MODEL_VERSION = "1"
+#: Bump when the model's equations or outputs change (2: outputs from one compiled function,
+#: equal to those of version 1 to rounding).
+MODEL_VERSION = "2"
 
 
 class BodyComponent(Component):
@@ -79,20 +81,52 @@ class BodyComponent(Component):
         self._values[:self._n_in] = self.plant.static_torques
         self._values[self._n_in:first_parameter] = self.plant.outputs
 
-    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
+    def _check_settable(self, references: np.ndarray) -> np.ndarray:
         references = np.asarray(references)
         if np.any((references < 0) | (references >= self._n_in)):
             bad = [self._variables[r].name for r in references if not 0 <= r < self._n_in]
             raise ComponentError(f"body: only the torques can be set during simulation (not {', '.join(bad)})")
-        self._values[references] = values
+        return references
+
+    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
+        self._values[self._check_settable(references)] = values
 
     def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
         out[:] = self._values[references]
 
+    def real_writer(self, references: np.ndarray, values: np.ndarray):
+        # Checked once here rather than on every step; all torques in port order (the usual
+        # binding) become a plain slice copy.
+        references = self._check_settable(references).copy()
+        if np.array_equal(references, np.arange(self._n_in)):
+            torques = self._values[:self._n_in]
+
+            def write() -> None:
+                torques[:] = values
+        else:
+            target = self._values
+
+            def write() -> None:
+                target[references] = values
+        return write
+
+    def real_reader(self, references: np.ndarray, out: np.ndarray):
+        # A run of consecutive references (e.g. all outputs in port order) reads as one slice.
+        references = np.array(references, dtype=np.intp)
+        first = int(references[0]) if len(references) else 0
+        if len(references) and 0 <= first and np.array_equal(references, np.arange(first, first + len(references))) \
+                and first + len(references) <= len(self._values):
+            source = self._values[first:first + len(references)]
+
+            def read() -> None:
+                out[:] = source
+            return read
+        return super().real_reader(references, out)
+
     def do_step(self, time: float, step: float) -> None:
         plant = self._require_plant()
         tau = self._values[:self._n_in]
-        if not np.all(np.isfinite(tau)):
+        if not all(map(math.isfinite, tau.tolist())):
             raise ComponentError(f"body: non-finite joint torques at t={time:.6f} s: {tau}")
         try:
             plant.step(tau, time + step)

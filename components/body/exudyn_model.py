@@ -131,6 +131,59 @@ class _Contact:
     radius_m: float
 
 
+@dataclass(frozen=True)
+class RawStateLayout:
+    """Where :meth:`ExudynBody.state_reader` writes each raw quantity in its flat buffer.
+
+    Attributes
+    ----------
+    n : int
+        Number of generalised coordinates.
+    contacts : tuple of str
+        Contact names, in the order of their blocks.
+
+    Notes
+    -----
+    The buffer holds ``z`` (n), ``dz`` (n), the mass matrix (n, n) row by row, the
+    right-hand side (n), then per contact its force on the body and its point of
+    application, 3 components each (x, y, z; z unused in the plane), N and m.
+    """
+
+    n: int
+    contacts: tuple[str, ...]
+
+    @property
+    def z(self) -> slice:
+        return slice(0, self.n)
+
+    @property
+    def dz(self) -> slice:
+        return slice(self.n, 2 * self.n)
+
+    @property
+    def mass_matrix(self) -> slice:
+        return slice(2 * self.n, 2 * self.n + self.n * self.n)
+
+    @property
+    def right_hand_side(self) -> slice:
+        start = 2 * self.n + self.n * self.n
+        return slice(start, start + self.n)
+
+    def contact_force(self, k: int) -> slice:
+        """The force block of the ``k``-th contact."""
+        start = 3 * self.n + self.n * self.n + 6 * k
+        return slice(start, start + 3)
+
+    def contact_point(self, k: int) -> slice:
+        """The point block of the ``k``-th contact."""
+        start = 3 * self.n + self.n * self.n + 6 * k + 3
+        return slice(start, start + 3)
+
+    @property
+    def size(self) -> int:
+        return 3 * self.n + self.n * self.n + 6 * len(self.contacts)
+
+
 class StaticEquilibriumError(ValueError):
     """The initial posture cannot be held at rest (a contact would have to pull)."""
 
@@ -185,6 +238,16 @@ class ExudynBody:
     @property
     def _hat(self) -> int:
         return self.chain.first_segment + 2
+
+    @property
+    def contacts(self) -> tuple[_Contact, ...]:
+        """The contact spheres (seat first, then heel and toe), whatever their state."""
+        return tuple(self._contacts)
+
+    @property
+    def raw_state_layout(self) -> RawStateLayout:
+        """Layout of the buffer that :meth:`state_reader` fills."""
+        return RawStateLayout(self.n, tuple(c.name for c in self._contacts))
 
     @property
     def head_point(self) -> BodyPoint:
@@ -411,6 +474,11 @@ class ExudynBody:
         sim.show.statistics = False
         if self.integrator == "rk4":
             ti.solverType = exu.DynamicSolverType.RK44
+            # The outputs solve for the accelerations themselves (see state()); Exudyn's own
+            # end-of-step solve would cost one more right-hand side per step and change
+            # nothing in the trajectory.
+            explicit = ti.explicit if hasattr(ti, "explicit") else ti.explicitIntegration  # older Exudyn: explicitIntegration
+            explicit.computeEndOfStepAccelerations = False
             self.solver = exu.MainSolverExplicit()
         else:
             ti.solverType = exu.DynamicSolverType.GeneralizedAlpha
@@ -429,6 +497,10 @@ class ExudynBody:
             ti.adaptiveStep = False
             self.solver = exu.MainSolverImplicitSecondOrder()
         self.solver.InitializeSolver(self.mbs, sim)
+        # Bound once: attribute lookups through the bindings cost about a microsecond each,
+        # per communication step.
+        self._time_integration = ti
+        self._solver_settings = self.solver.it
         self.time = start_time
 
     # ------------------------------------------------------------------ stepping
@@ -440,11 +512,11 @@ class ExudynBody:
     def advance_to(self, end_time: float) -> None:
         """Integrate from the current time to ``end_time`` (s) with the internal step."""
         sim, mbs = self.simulation_settings, self.mbs
-        ti = sim.timeIntegration
+        ti = self._time_integration
         if self.integrator == "rk4":
             # The explicit solver simply continues when its end time moves.
             ti.endTime = end_time
-            self.solver.it.endTime = end_time
+            self._solver_settings.endTime = end_time
         else:
             # The implicit solver keeps start-of-step data that a moved end time leaves stale
             # (it then drifts from a one-shot solve); restart it from the current state, with
@@ -487,6 +559,47 @@ class ExudynBody:
         """Exudyn's right-hand side ``G + tau + contacts - N`` at the current state, (n,)."""
         self.solver.ComputeODE2RHS(self.mbs)
         return np.asarray(self.solver.GetSystemResidual())
+
+    def state_reader(self, buffer: np.ndarray):
+        """A no-argument callable that writes the current raw state into ``buffer``.
+
+        The raw state is what the outputs need from Exudyn, laid out as
+        :attr:`raw_state_layout`: coordinates, velocities, the mass matrix and right-hand
+        side of :meth:`state` and every contact's force and point of :meth:`contact_force`.
+        The callable copies into views of ``buffer`` and allocates nothing of its own, so
+        that reading costs little more than Exudyn's evaluations.
+
+        Parameters
+        ----------
+        buffer : (raw_state_layout.size,) float
+            Written in place on every call; it must outlive the callable.
+        """
+        layout = self.raw_state_layout
+        if buffer.shape != (layout.size,) or buffer.dtype != np.float64 or not buffer.flags.c_contiguous:
+            raise ValueError(f"state buffer must be a contiguous float64 array of shape ({layout.size},)")
+        n, mbs, solver = self.n, self.mbs, self.solver
+        data = mbs.systemData
+        z, dz, rhs = buffer[layout.z], buffer[layout.dz], buffer[layout.right_hand_side]
+        mass = buffer[layout.mass_matrix].reshape(n, n)
+        get_z, get_dz = data.GetODE2Coordinates, data.GetODE2Coordinates_t
+        compute_mass, get_mass = solver.ComputeMassMatrix, solver.GetSystemMassMatrix
+        compute_rhs, get_rhs = solver.ComputeODE2RHS, solver.GetSystemResidual
+        output, force_type, point_type = mbs.GetObjectOutput, exu.OutputVariableType.Force, exu.OutputVariableType.Position
+        contacts = [(self._contact_objects[name], buffer[layout.contact_force(k)], buffer[layout.contact_point(k)])
+                    for k, name in enumerate(layout.contacts)]
+
+        def read() -> None:
+            z[:] = get_z()
+            dz[:] = get_dz()
+            compute_mass(mbs)
+            mass[:] = get_mass()
+            compute_rhs(mbs)
+            rhs[:] = get_rhs()
+            for obj, force, point in contacts:
+                force[:] = output(obj, force_type)
+                point[:] = output(obj, point_type)
+
+        return read
 
     def contact_force(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Force on the body (2,) N and its point of application (2,) m for contact ``name``."""

@@ -2,7 +2,7 @@
 
 The FMU wraps the same :class:`components.body.plant.BodyPlant` as the native component and
 carries its Python sources in ``resources/``. It runs Python inside: it loads only in a host
-where a Python interpreter with **exudyn, numpy and scipy** is available (pythonfmu's loader
+where a Python interpreter with **exudyn, casadi, numpy and scipy** is available (pythonfmu's loader
 embeds that interpreter), e.g. fmpy in this project's environment. It is not a standalone
 binary FMU.
 
@@ -27,7 +27,8 @@ from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
 #: Read from the FMU's resources: the structural options chosen at build time.
 OPTIONS_FILE = "body_fmu_options.json"
 _SLAVE_MODULE = "sts_body"
-_SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "exudyn_model.py", "ports.py", "plant.py")
+_SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "exudyn_model.py", "ports.py", "output_function.py",
+            "plant.py")
 _OPTION_NAMES = ("foot_model", "integrator", "internal_step_s", "table")
 
 
@@ -35,7 +36,7 @@ class StsBody(Fmi2Slave):
     """Planar 3-R human body on a chair (Exudyn), ports of ``docs/conventions.md``."""
 
     author = "sts-cosim"
-    description = "Planar 3-R human body sitting on a chair (Exudyn, needs a Python host with exudyn)"
+    description = "Planar 3-R human body sitting on a chair (Exudyn, needs a Python host with exudyn and casadi)"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -100,6 +100,10 @@ class PlanarChain:
         self.total_mass_kg = params.total_mass_kg
         self.static_mass_kg = 0.0 if floating_foot else params.foot_mass_kg
         self.static_com = np.array([params.foot_com_x_m, params.foot_com_y_m])
+        # Plain floats: the same sums also run on CasADi scalars, which NumPy scalars would
+        # turn into object arrays.
+        self._static_moment = (float(self.static_mass_kg * self.static_com[0]),
+                               float(self.static_mass_kg * self.static_com[1]))
         self.first_segment = 1 if floating_foot else 0
         self.gravity = np.array([0.0, -params.gravity_m_s2])
 
@@ -118,6 +122,21 @@ class PlanarChain:
         z = [float(v) for v in z]
         dz = [0.0] * n if dz is None else [float(v) for v in dz]
         ddz = [0.0] * n if ddz is None else [float(v) for v in ddz]
+        return self.frames_of(z, dz, ddz, math.cos, math.sin)
+
+    def frames_of(self, z, dz, ddz, cos, sin) -> list[tuple]:
+        """:meth:`frames` for sequences of any scalar type with ``cos`` and ``sin`` of that type.
+
+        Floats with :mod:`math` give :meth:`frames`; CasADi ``SX`` scalars with ``casadi.cos``
+        and ``casadi.sin`` give the same kinematics as an expression graph, so the compiled
+        outputs (:mod:`components.body.output_function`) share these formulas.
+
+        Parameters
+        ----------
+        z, dz, ddz : sequences of n scalars
+            Generalised coordinates, velocities and accelerations (m or rad, per s, per s2).
+        cos, sin : callables on one scalar
+        """
         px, py = 0.0, self.params.ankle_height_m
         vx = vy = ax = ay = 0.0
         theta = omega = alpha = 0.0
@@ -125,7 +144,7 @@ class PlanarChain:
         if self.floating_foot:
             px, py, vx, vy, ax, ay = z[0], py + z[1], dz[0], dz[1], ddz[0], ddz[1]
             theta, omega, alpha = z[2], dz[2], ddz[2]
-            frames.append((math.cos(theta), math.sin(theta), omega, alpha, px, py, vx, vy, ax, ay))
+            frames.append((cos(theta), sin(theta), omega, alpha, px, py, vx, vy, ax, ay))
             z, dz, ddz = z[3:], dz[3:], ddz[3:]
         c = s = None
         for k in range(3):
@@ -137,7 +156,7 @@ class PlanarChain:
                 vx, vy = vx - omega * dy, vy + omega * dx
                 ax, ay = ax - alpha * dy - omega * omega * dx, ay + alpha * dx - omega * omega * dy
             theta, omega, alpha = theta + z[k], omega + dz[k], alpha + ddz[k]
-            c, s = math.cos(theta), math.sin(theta)
+            c, s = cos(theta), sin(theta)
             frames.append((c, s, omega, alpha, px, py, vx, vy, ax, ay))
         return frames
 
@@ -183,20 +202,31 @@ class PlanarChain:
         ``frames`` from :meth:`frames` of the same state may be passed to save their cost.
         """
         frames = self.frames(z, dz, ddz) if frames is None else frames
+        gx, gy, vx, vy, ax, ay, momentum, rate = self.motion_of(frames)
+        return ChainMotion(np.array([gx, gy]), np.array([vx, vy]), np.array([ax, ay]), momentum, rate)
+
+    def motion_of(self, frames) -> tuple:
+        """:meth:`motion` from frames of any scalar type (see :meth:`frames_of`), as scalars.
+
+        Returns
+        -------
+        tuple
+            ``(gx, gy, vx, vy, ax, ay, momentum, rate)``: CoM (m), its velocity (m/s) and
+            acceleration (m/s2), angular momentum about the CoM (kg m2/s) and its rate
+            (kg m2/s2).
+        """
         points = [self.point_from(f, local) for f, local in zip(frames, self.coms)]
         total = self.total_mass_kg
-        static = self.static_mass_kg
         sums = [0.0] * 6
         for m, x in zip(self._mass_list, points):
             for i in range(6):
                 sums[i] += m * x[i]
-        gx = (sums[0] + static * self.static_com[0]) / total
-        gy = (sums[1] + static * self.static_com[1]) / total
+        gx = (sums[0] + self._static_moment[0]) / total
+        gy = (sums[1] + self._static_moment[1]) / total
         momentum = rate = 0.0
         for m, inertia, x, f in zip(self._mass_list, self._inertia_list, points, frames):
             rx, ry = x[0] - gx, x[1] - gy
             momentum += m * (rx * x[3] - ry * x[2]) + inertia * f[2]
             # d/dt of the sum: the terms (v_i - v_G) x m_i v_i add up to zero.
             rate += m * (rx * x[5] - ry * x[4]) + inertia * f[3]
-        return ChainMotion(np.array([gx, gy]), np.array(sums[2:4]) / total, np.array(sums[4:6]) / total,
-                           momentum, rate)
+        return (gx, gy, sums[2] / total, sums[3] / total, sums[4] / total, sums[5] / total, momentum, rate)

@@ -13,6 +13,14 @@ Wrenches (``docs/conventions.md``, paper eq. 1)
 - CoP ``x = M_O,ground / F_y,ground``; ZMP ``x = M_O / R_y`` of the inertial − gravity wrench
   (the point where its moment vanishes in the plane). Both are only meaningful once the chair
   no longer pushes; they are 0 with ``cop_valid = 0`` otherwise.
+
+Two evaluations of the same outputs
+-----------------------------------
+:class:`components.body.output_function.OutputFunction` computes every output in one call
+of a CasADi function of the raw Exudyn state; it is what each communication step uses.
+:meth:`BodyPlant.update_outputs_reference` computes them quantity by quantity with the NumPy
+kinematics; it is kept as the readable definition the compiled one is tested against (to
+rounding) and as the baseline of ``benchmarks/bench_body.py``.
 """
 
 from __future__ import annotations
@@ -24,10 +32,9 @@ import numpy as np
 
 from components.body.anthropometrics import BodyParameters, seated_posture
 from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
+from components.body.output_function import LOADED_FRACTION as _LOADED_FRACTION
+from components.body.output_function import OutputFunction
 from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
-
-#: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
-_LOADED_FRACTION = 1e-3
 
 _POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
              "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad")
@@ -83,6 +90,9 @@ class BodyPlant:
     body : ExudynBody
     outputs : (len(OUTPUT_NAMES),) float
         Current output values, in the order of :data:`components.body.ports.OUTPUT_NAMES`.
+    reference_outputs : bool
+        False (default): outputs from the compiled :class:`OutputFunction`; True: from
+        :meth:`update_outputs_reference` (tests, benchmark). Both agree to rounding.
     """
 
     def __init__(self, parameters: Mapping[str, float | int | bool] = {}, foot_model: str = "welded",
@@ -112,7 +122,10 @@ class BodyPlant:
             q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
         self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)
         self._weight = params.total_mass_kg * params.gravity_m_s2
-        self.outputs = np.zeros(len(OUTPUT_NAMES))
+        self.output_function = OutputFunction(self.body)
+        self._read_raw_state = self.body.state_reader(self.output_function.raw)
+        self.outputs = self.output_function.outputs
+        self.reference_outputs = False
         self.update_outputs()
 
     @property
@@ -139,7 +152,33 @@ class BodyPlant:
         return fx, fy, gx * fy - gy * fx + motion.angular_momentum_com_rate
 
     def update_outputs(self) -> None:
-        """Recompute :attr:`outputs` from the current state."""
+        """Recompute :attr:`outputs` from the current state.
+
+        Raises
+        ------
+        RuntimeError
+            A contact sphere sank by most of its radius.
+        FloatingPointError
+            An output is not finite.
+        """
+        if self.reference_outputs:
+            self.update_outputs_reference()
+            return
+        self._read_raw_state()
+        function = self.output_function
+        function.evaluate()
+        result = function.result
+        if result[function.MARGIN] <= 0.0:
+            self.body.check_penetrations(function.raw[self.body.raw_state_layout.z])
+        if not math.isfinite(result[function.CHECKSUM]):
+            self._raise_not_finite()
+
+    def _raise_not_finite(self) -> None:
+        bad = [n for n, v in zip(OUTPUT_NAMES, self.outputs) if not math.isfinite(v)]
+        raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")
+
+    def update_outputs_reference(self) -> None:
+        """:meth:`update_outputs` quantity by quantity, with the NumPy kinematics."""
         body = self.body
         z, dz, ddz = body.state()
         chain = body.chain
@@ -171,5 +210,4 @@ class BodyPlant:
         out = self.outputs
         out[:] = values
         if not np.isfinite(out).all():
-            bad = [n for n, v in zip(OUTPUT_NAMES, out) if not math.isfinite(v)]
-            raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")
+            self._raise_not_finite()

@@ -1,0 +1,166 @@
+"""All body outputs as one CasADi function of the raw Exudyn state, evaluated in place.
+
+Per communication step the body reads from Exudyn only what the dynamics alone know (the
+state, the mass matrix and right-hand side at that state, and every contact's force and
+point, :class:`components.body.exudyn_model.RawStateLayout`) and maps it to the ports of
+``docs/conventions.md`` in a single call. The map is built once, at set-up, from the same
+scalar formulas the NumPy kinematics evaluate (:meth:`PlanarChain.frames_of`,
+:meth:`PlanarChain.motion_of`), traced with CasADi ``SX`` scalars:
+
+- ``ddz`` solves ``M ddz = rhs`` (Gaussian elimination; M is symmetric positive definite,
+  so no pivoting is needed), as :meth:`ExudynBody.state` does with LAPACK;
+- CoM kinematics, centroidal angular momentum and its rate, the head vertex and the
+  contact gaps follow from ``(z, dz, ddz)``;
+- the wrenches, CoP and ZMP follow as in :class:`components.body.plant.BodyPlant`.
+
+The function is evaluated through a CasADi function buffer bound to preallocated NumPy
+arrays, which costs well under a microsecond of call overhead and creates no Python objects,
+where the per-quantity NumPy and Python path costs tens of microseconds per step.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from components.body.ports import OUTPUT_NAMES
+
+#: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
+LOADED_FRACTION = 1e-3
+
+#: A contact sphere that sank by this fraction of its radius would soon flip its normal.
+PENETRATION_LIMIT = 0.9
+
+
+def _solve(matrix: list[list], rhs: list) -> list:
+    """``x`` with ``matrix @ x = rhs`` for a symmetric positive definite matrix of scalars.
+
+    Gaussian elimination without pivoting, stable for such matrices; written on plain
+    lists so that it traces into a small expression graph.
+    """
+    n = len(rhs)
+    a = [list(row) for row in matrix]
+    b = list(rhs)
+    for k in range(n):
+        for i in range(k + 1, n):
+            factor = a[i][k] / a[k][k]
+            for j in range(k + 1, n):
+                a[i][j] = a[i][j] - factor * a[k][j]
+            b[i] = b[i] - factor * b[k]
+    x = [0.0] * n
+    for i in reversed(range(n)):
+        total = b[i]
+        for j in range(i + 1, n):
+            total = total - a[i][j] * x[j]
+        x[i] = total / a[i][i]
+    return x
+
+
+class OutputFunction:
+    """The map from the raw Exudyn state to every body output, with its work arrays.
+
+    Parameters
+    ----------
+    body : ExudynBody
+        Defines the chain, the contacts and the raw state layout; not read here.
+
+    Attributes
+    ----------
+    function : casadi.Function
+        ``raw (layout.size,) -> result (len(OUTPUT_NAMES) + 2,)``.
+    raw : (layout.size,) float
+        Input of every evaluation, to be filled by :meth:`ExudynBody.state_reader`.
+    result : (len(OUTPUT_NAMES) + 2,) float
+        Output of every evaluation: the outputs, then :attr:`CHECKSUM` and :attr:`MARGIN`.
+    outputs : (len(OUTPUT_NAMES),) float
+        View of the first entries of :attr:`result`, in the order of ``OUTPUT_NAMES``.
+    """
+
+    #: Index in :attr:`result` of the sum of all outputs: finite exactly when all of them are
+    #: (short of an overflow of the sum, at values no body reaches).
+    CHECKSUM = len(OUTPUT_NAMES)
+    #: Index in :attr:`result` of the smallest ``gap + PENETRATION_LIMIT * radius`` over the
+    #: contacts, m (1 without contacts); not positive once a sphere sank too deep.
+    MARGIN = len(OUTPUT_NAMES) + 1
+
+    def __init__(self, body):
+        self.function = self._build(body)
+        self.raw = np.zeros(body.raw_state_layout.size)
+        self.result = np.zeros(len(OUTPUT_NAMES) + 2)
+        self.outputs = self.result[:len(OUTPUT_NAMES)]
+        self._buffer, self._trigger = self.function.buffer()
+        # The buffer keeps raw pointers: both arrays live as long as this object.
+        self._buffer.set_arg(0, memoryview(self.raw))
+        self._buffer.set_res(0, memoryview(self.result))
+
+    def evaluate(self) -> None:
+        """Recompute :attr:`result` from :attr:`raw`, in place."""
+        self._trigger()
+
+    @staticmethod
+    def _build(body) -> ca.Function:
+        chain, params, layout = body.chain, body.params, body.raw_state_layout
+        n = chain.n
+        raw = ca.SX.sym("raw", layout.size)
+        scalars = [raw[i] for i in range(layout.size)]
+
+        def block(part: slice) -> list:
+            return scalars[part]
+
+        z, dz = block(layout.z), block(layout.dz)
+        mass = block(layout.mass_matrix)
+        ddz = _solve([mass[i * n:(i + 1) * n] for i in range(n)], block(layout.right_hand_side))
+
+        frames = chain.frames_of(z, dz, ddz, ca.cos, ca.sin)
+        gx, gy, vx, vy, ax, ay, momentum, momentum_rate = chain.motion_of(frames)
+        head = chain.point_from(frames[body.head_point.body], body.head_point.local_m)
+
+        margins = []
+        contact_wrenches = {}
+        for k, contact in enumerate(body.contacts):
+            centre_y = chain.point_from(frames[contact.centre.body], contact.centre.local_m)[1]
+            gap = centre_y - contact.radius_m - contact.plane_y_m
+            margins.append(gap + PENETRATION_LIMIT * contact.radius_m)
+            (fx, fy, _), (px, py, _) = block(layout.contact_force(k)), block(layout.contact_point(k))
+            contact_wrenches[contact.name] = (fx, fy, px * fy - py * fx)
+
+        # Inertial minus gravity wrench at O (paper eq. 1).
+        m, g = params.total_mass_kg, params.gravity_m_s2
+        total_fx, total_fy = m * ax, m * (ay + g)
+        total = (total_fx, total_fy, gx * total_fy - gy * total_fx + momentum_rate)
+        chair = contact_wrenches.get("seat", (0.0, 0.0, 0.0))
+        if body.foot_model == "welded":
+            ground = tuple(t - c for t, c in zip(total, chair))
+        else:
+            heel, toe = contact_wrenches["heel"], contact_wrenches["toe"]
+            ground = tuple(h + t for h, t in zip(heel, toe))
+
+        seated = chair[1] > 0.0
+        loaded = LOADED_FRACTION * m * g
+        valid = ca.logic_and(ca.logic_not(seated), ca.logic_and(ground[1] > loaded, total[1] > loaded))
+        # Both branches of if_else are evaluated: keep the unused division finite.
+        cop = ca.if_else(valid, ground[2] / ca.if_else(valid, ground[1], 1.0), 0.0)
+        zmp = ca.if_else(valid, total[2] / ca.if_else(valid, total[1], 1.0), 0.0)
+
+        values = {
+            "q_ankle": z[-3], "q_knee": z[-2], "q_hip": z[-1],
+            "dq_ankle": dz[-3], "dq_knee": dz[-2], "dq_hip": dz[-1],
+            "ddq_ankle": ddz[-3], "ddq_knee": ddz[-2], "ddq_hip": ddz[-1],
+            "com_x": gx, "com_y": gy, "com_vx": vx, "com_vy": vy, "com_ax": ax, "com_ay": ay,
+            "angular_momentum_com": momentum, "head_x": head[0], "head_y": head[1],
+            "chair_normal_force": chair[1], "chair_tangential_force": chair[0], "chair_contact": seated,
+            "chair_fx": chair[0], "chair_fy": chair[1], "chair_mz": chair[2],
+            "ground_fx": ground[0], "ground_fy": ground[1], "ground_mz": ground[2],
+            "cop_x": cop, "cop_valid": valid, "zmp_x": zmp,
+        }
+        missing = set(OUTPUT_NAMES) - set(values)
+        if missing:
+            raise AssertionError(f"output function lacks {', '.join(sorted(missing))}")
+        outputs = [ca.SX(values[name]) for name in OUTPUT_NAMES]
+        checksum = sum(outputs[1:], outputs[0])
+        margin = ca.SX(1.0)
+        if margins:
+            margin = margins[0]
+            for other in margins[1:]:
+                margin = ca.fmin(margin, other)
+        return ca.Function("body_outputs", [raw], [ca.vertcat(*outputs, checksum, margin)], ["raw"], ["result"])
