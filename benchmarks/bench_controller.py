@@ -44,7 +44,9 @@ int main(void) {
     clock_gettime(CLOCK_MONOTONIC, &a);
     for (k = 0; k < n; ++k) qp(arg, res, iw, w, mem);
     clock_gettime(CLOCK_MONOTONIC, &b);
-    printf("%%.4f %%.9g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n / 1e3, x[0]);
+    printf("%%.4f", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n / 1e3);
+    for (k = 0; k < %(nx)d; ++k) printf(" %%.17g", x[k]);
+    printf("\n");
     return 0;
 }
 """
@@ -54,8 +56,8 @@ def _csv(values) -> str:
     return ", ".join(repr(float(v)) for v in np.asarray(values, dtype=float).ravel(order="F"))
 
 
-def qp_solve_microseconds(law: QpLaw, problem, solver: str, n: int = 20000) -> float:
-    """Mean µs of one QP solve of ``problem`` in generated C."""
+def qp_solve_microseconds(law: QpLaw, problem, solver: str, n: int = 20000) -> tuple[float, np.ndarray]:
+    """Mean µs of one QP solve of ``problem`` in generated C, and the solution it found."""
     qp = _solver(law, solver, None)
     sp_h, sp_a = law.problem.sparsity_out(0), law.problem.sparsity_out(2)
     args = [ca.MX.sym(name, sp) for name, sp in (("h", sp_h), ("g", law.problem.sparsity_out(1)), ("a", sp_a))]
@@ -70,13 +72,14 @@ def qp_solve_microseconds(law: QpLaw, problem, solver: str, n: int = 20000) -> f
         # Nonzeros in CasADi's column-major sparse order.
         data = [np.array(ca.DM(v).nonzeros()) for v in problem]
         values = dict(H=_csv(data[0]), g=_csv(data[1]), A=_csv(data[2]), lba=_csv(data[3]), uba=_csv(data[4]),
-                      lbx=_csv(data[5]), ubx=_csv(data[6]), n=n)
+                      lbx=_csv(data[5]), ubx=_csv(data[6]), n=n, nx=law.problem.sparsity_out(1).size1())
         (tmp / "main.c").write_text((HARNESS % values).replace("inf", "INFINITY").replace("#include <time.h>", "#include <time.h>\n#include <math.h>"))
         libs = [str(casadi_dir() / "libdaqpstat.a")] if solver == "daqp" else []
         subprocess.run(["gcc", "-O2", f"-I{casadi_dir() / 'include'}", "main.c", "qp.c", *libs, "-lm", "-o", "bench"],
                        cwd=tmp, check=True, capture_output=True)
         output = subprocess.run(["./bench"], cwd=tmp, check=True, capture_output=True, text=True).stdout
-    return float(output.split()[0])
+    values = [float(v) for v in output.split()]
+    return values[0], np.array(values[1:])
 
 
 def do_step_microseconds(path: Path, u: np.ndarray, n: int = 20000) -> float:
@@ -126,8 +129,12 @@ def main() -> None:
              ("rising, after seat-off", law.problem(q_up, dq_up, 0.3, memory_up, p))]
     print(f"QP: {law.problem.sparsity_out(0).size1()} variables, {law.problem.sparsity_out(2).size1()} rows")
     for label, problem in cases:
+        reference = None
         for solver in ("daqp", "qrqp"):
-            print(f"  QP solve in C, {solver:4s}, {label}: {qp_solve_microseconds(law, problem, solver):7.2f} us")
+            cost, z = qp_solve_microseconds(law, problem, solver)
+            note = "" if reference is None else f" (max |z - z_daqp| = {np.abs(z - reference).max():.2g})"
+            reference = z if reference is None else reference
+            print(f"  QP solve in C, {solver:4s}, {label}: {cost:7.2f} us{note}")
     path = build_qp_controller(Path(tempfile.mkdtemp(prefix="bench-ctrl-")))
     overhead = call_overhead_microseconds()
     cost, failures = do_step_microseconds(path, np.concatenate([q_seated, np.zeros(3)]))
