@@ -1,6 +1,6 @@
 """The paper's hierarchical QP control law (section III), as symbolic CasADi expressions.
 
-Decision variables ``z`` (6,):
+Decision variables ``z`` (8,):
 
 * ``ddq`` (3,) rad/s²: joint accelerations;
 * ``seat_edges`` (2,), in body weights: coefficients of the hip–chair force on the two edges
@@ -8,9 +8,10 @@ Decision variables ``z`` (6,):
   world frame, the seat is horizontal). ``a ≥ 0`` *is* Signorini (λₙ = m g (a₀ + a₁) ≥ 0) and
   the cone (|λₜ| ≤ μ λₙ) at once; keeping λ as variables is needed because, with the feet
   fixed and every joint actuated, the seat force is an internal force that the accelerations
-  do not determine. The edge form also keeps active sets non-degenerate for ``qrqp``;
-* ``viability_slack`` (1,) m/s: softens the viability barrier so that it can never make the
-  problem infeasible.
+  do not determine. The edge form also keeps active sets non-degenerate;
+* three slacks, ≥ 0, with exact (linear) penalties: the viability barrier (m/s), the foot
+  rows (CoP and friction, in m and body weights) and the joint range barriers (rad/s²). They
+  keep the QP feasible in states the hard rows cannot recover from.
 
 Cost (eq. 5–8): task norms weighted by Λᵢ = (Jᵢ M⁻¹ Jᵢᵀ)†, task 2 evaluated on ``P₁ q̈``, the
 posture term on ``P₁ P₂|₁ q̈``, all projectors dynamically consistent (M-orthogonal)::
@@ -31,9 +32,11 @@ Two variants share the variables and rows; the parameter ``variant`` switches ro
 * **default** (0): the paper's law plus what a physically valid rise needs — unilateral heel
   and toe so that the CoP stays in the foot, foot friction, an active set for the seat (held
   still while the planned normal force exceeds ``seat_release_force_n``) whose internal force
-  is chosen by a minimum-seat-force term, task 1 dominant until seat-off and relaxed to
-  momentum damping after, a posture task toward upright standing, and a viability barrier on
-  the extrapolated CoM ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
+  is chosen by least joint effort at rest giving way to a minimum-seat-force term as the
+  sigmoid rises, task 1 dominant until seat-off and relaxed to momentum damping after, a
+  posture task toward upright standing (minimum-jerk from the seat-off posture), a head
+  reference likewise, joint range barriers, and a viability barrier on the extrapolated CoM
+  ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
 
 Joint torque limits apply to both variants.
 """
