@@ -145,8 +145,9 @@ class RawStateLayout:
     Notes
     -----
     The buffer holds ``z`` (n), ``dz`` (n), the mass matrix (n, n) row by row, the
-    right-hand side (n), then per contact its force on the body and its point of
-    application, 3 components each (x, y, z; z unused in the plane), N and m.
+    right-hand side (n), then per contact its force on the body, 3 components (x, y, z; z
+    unused in the plane), N. The contact points are not read: they follow from ``z``
+    (:meth:`ExudynBody.contact_point_of`).
     """
 
     n: int
@@ -171,17 +172,12 @@ class RawStateLayout:
 
     def contact_force(self, k: int) -> slice:
         """The force block of the ``k``-th contact."""
-        start = 3 * self.n + self.n * self.n + 6 * k
-        return slice(start, start + 3)
-
-    def contact_point(self, k: int) -> slice:
-        """The point block of the ``k``-th contact."""
-        start = 3 * self.n + self.n * self.n + 6 * k + 3
+        start = 3 * self.n + self.n * self.n + 3 * k
         return slice(start, start + 3)
 
     @property
     def size(self) -> int:
-        return 3 * self.n + self.n * self.n + 6 * len(self.contacts)
+        return 3 * self.n + self.n * self.n + 3 * len(self.contacts)
 
 
 class StaticEquilibriumError(ValueError):
@@ -277,6 +273,18 @@ class ExudynBody:
     def full_coordinates(self, q: np.ndarray) -> np.ndarray:
         """Generalised coordinates ``z`` (n,) for joint angles ``q`` (3,) rad, feet at rest and flat."""
         return np.concatenate([np.zeros(self.n - 3), np.asarray(q, float)])
+
+    def contact_point_of(self, contact: _Contact, frames) -> tuple:
+        """Point of application ``(x, y)`` (m) of a contact's force, from chain frames of any scalar type.
+
+        The middle of the penetrated layer below the sphere's centre (the plane is
+        horizontal): what Exudyn's ``Position`` output of the contact reports, which the
+        compiled outputs use without asking for it every step (the two are pinned together
+        by ``tests/body/test_output_function.py``).
+        """
+        centre = self.chain.point_from(frames[contact.centre.body], contact.centre.local_m)
+        gap = centre[1] - contact.radius_m - contact.plane_y_m
+        return centre[0], contact.plane_y_m + 0.5 * gap
 
     def contact_gap(self, contact: _Contact, z: np.ndarray, frames=None) -> float:
         """Distance of the sphere from its plane (< 0: penetration), m.
@@ -565,7 +573,7 @@ class ExudynBody:
 
         The raw state is what the outputs need from Exudyn, laid out as
         :attr:`raw_state_layout`: coordinates, velocities, the mass matrix and right-hand
-        side of :meth:`state` and every contact's force and point of :meth:`contact_force`.
+        side of :meth:`state` and every contact's force of :meth:`contact_force`.
         The callable copies into views of ``buffer`` and allocates nothing of its own, so
         that reading costs little more than Exudyn's evaluations.
 
@@ -584,9 +592,8 @@ class ExudynBody:
         get_z, get_dz = data.GetODE2Coordinates, data.GetODE2Coordinates_t
         compute_mass, get_mass = solver.ComputeMassMatrix, solver.GetSystemMassMatrix
         compute_rhs, get_rhs = solver.ComputeODE2RHS, solver.GetSystemResidual
-        output, force_type, point_type = mbs.GetObjectOutput, exu.OutputVariableType.Force, exu.OutputVariableType.Position
-        contacts = [(self._contact_objects[name], buffer[layout.contact_force(k)], buffer[layout.contact_point(k)])
-                    for k, name in enumerate(layout.contacts)]
+        output, force_type = mbs.GetObjectOutput, exu.OutputVariableType.Force
+        contacts = [(self._contact_objects[name], buffer[layout.contact_force(k)]) for k, name in enumerate(layout.contacts)]
 
         def read() -> None:
             z[:] = get_z()
@@ -595,9 +602,8 @@ class ExudynBody:
             mass[:] = get_mass()
             compute_rhs(mbs)
             rhs[:] = get_rhs()
-            for obj, force, point in contacts:
+            for obj, force in contacts:
                 force[:] = output(obj, force_type)
-                point[:] = output(obj, point_type)
 
         return read
 

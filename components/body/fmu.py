@@ -48,9 +48,12 @@ class StsBody(Fmi2Slave):
         for name, _, text in INPUTS:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=text))
+        #: Value reference of each output to its index in ``_outputs``.
+        self._output_index = {}
         for i, (name, _, text) in enumerate(OUTPUTS):
-            self.register_variable(Real(name, causality=Fmi2Causality.output, description=text,
-                                        getter=lambda i=i: self._outputs[i]))
+            variable = Real(name, causality=Fmi2Causality.output, description=text, getter=lambda i=i: self._outputs[i])
+            self.register_variable(variable)
+            self._output_index[variable.value_reference] = i
         for p in PARAMETERS:
             setattr(self, p.name, p.default)
             kind = Boolean if p.type == "Boolean" else Real
@@ -66,6 +69,15 @@ class StsBody(Fmi2Slave):
         for (name, _, _), tau in zip(INPUTS, self.plant.static_torques):
             setattr(self, name, float(tau))
         self._outputs = self.plant.outputs.tolist()
+
+    def get_real(self, vrs):
+        # Reading the outputs is the common call, every step: one lookup per reference
+        # instead of the generic type check and getter call.
+        index, outputs = self._output_index, self._outputs
+        try:
+            return [outputs[index[vr]] for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._start_time = float(start_time)

@@ -1,16 +1,16 @@
 """All body outputs as one CasADi function of the raw Exudyn state, evaluated in place.
 
 Per communication step the body reads from Exudyn only what the dynamics alone know (the
-state, the mass matrix and right-hand side at that state, and every contact's force and
-point, :class:`components.body.exudyn_model.RawStateLayout`) and maps it to the ports of
+state, the mass matrix and right-hand side at that state, and every contact's force,
+:class:`components.body.exudyn_model.RawStateLayout`) and maps it to the ports of
 ``docs/conventions.md`` in a single call. The map is built once, at set-up, from the same
 scalar formulas the NumPy kinematics evaluate (:meth:`PlanarChain.frames_of`,
 :meth:`PlanarChain.motion_of`), traced with CasADi ``SX`` scalars:
 
 - ``ddz`` solves ``M ddz = rhs`` (Gaussian elimination; M is symmetric positive definite,
   so no pivoting is needed), as :meth:`ExudynBody.state` does with LAPACK;
-- CoM kinematics, centroidal angular momentum and its rate, the head vertex and the
-  contact gaps follow from ``(z, dz, ddz)``;
+- CoM kinematics, centroidal angular momentum and its rate, the head vertex, the contact
+  gaps and the contacts' points of application follow from ``(z, dz, ddz)``;
 - the wrenches, CoP and ZMP follow as in :class:`components.body.plant.BodyPlant`.
 
 The function is evaluated through a CasADi function buffer bound to preallocated NumPy
@@ -121,7 +121,8 @@ class OutputFunction:
             centre_y = chain.point_from(frames[contact.centre.body], contact.centre.local_m)[1]
             gap = centre_y - contact.radius_m - contact.plane_y_m
             margins.append(gap + PENETRATION_LIMIT * contact.radius_m)
-            (fx, fy, _), (px, py, _) = block(layout.contact_force(k)), block(layout.contact_point(k))
+            fx, fy, _ = block(layout.contact_force(k))
+            px, py = body.contact_point_of(contact, frames)
             contact_wrenches[contact.name] = (fx, fy, px * fy - py * fx)
 
         # Inertial minus gravity wrench at O (paper eq. 1).

@@ -98,3 +98,20 @@ def test_compiled_outputs_raise_as_the_reference_does():
     body.plant.reference_outputs = True
     with pytest.raises(RuntimeError, match="seat contact penetration"):
         body.plant.update_outputs()
+
+
+@pytest.mark.parametrize("foot_model", ["welded", "contact"])
+def test_contact_points_from_the_kinematics_are_those_exudyn_reports(foot_model):
+    """The compiled outputs place each contact force at the middle of the penetration below
+    the sphere's centre instead of reading Exudyn's ``Position`` output every step."""
+    rng = np.random.default_rng(3)
+    body = make_body(foot_model=foot_model)
+    exudyn_body = body.plant.body
+    z0, _, _ = exudyn_body.state()
+    for _ in range(50):
+        z = z0 + rng.normal(0.0, 0.01, exudyn_body.n)
+        exudyn_body.set_state(z, np.zeros(exudyn_body.n))
+        frames = exudyn_body.chain.frames(z)
+        for contact in exudyn_body.contacts:
+            _, reported = exudyn_body.contact_force(contact.name)
+            assert np.allclose(exudyn_body.contact_point_of(contact, frames), reported, rtol=0.0, atol=1e-13)
