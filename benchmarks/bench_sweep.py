@@ -60,6 +60,18 @@ def worker_rss_mb(executor: DaskExecutor) -> list[float]:
     return sorted(executor.client.run(rss).values())
 
 
+def worker_cpu_s(executor: DaskExecutor) -> float:
+    """CPU time (user + system) used so far by all worker processes together (s)."""
+
+    def cpu() -> float:
+        import psutil
+
+        times = psutil.Process().cpu_times()
+        return times.user + times.system
+
+    return sum(executor.client.run(cpu).values())
+
+
 def warm_up() -> None:
     """Import what a run imports (about 2 s per fresh process), before the clock starts."""
     import importlib
@@ -79,6 +91,7 @@ def execute(path: Path, workers: int, store_dir: Path, sample_every: int | None 
         executor.client.run(warm_up)  # workers persist: the steady rate is the one that matters
         ready = time.perf_counter()
         done = 0
+        cpu_before, driver_before = worker_cpu_s(executor), time.process_time()
         run_started = time.perf_counter()
         for outcome in executor.execute(tasks):
             store.commit(outcome)
@@ -86,7 +99,10 @@ def execute(path: Path, workers: int, store_dir: Path, sample_every: int | None 
             if sample_every and (done == 1 or done % sample_every == 0):
                 samples.append((done, worker_rss_mb(executor)))
         run_s = time.perf_counter() - run_started
-    return {"runs": len(tasks), "startup_s": ready - started, "run_s": run_s, "rss": samples}
+        workers_cpu = worker_cpu_s(executor) - cpu_before
+        driver_cpu = time.process_time() - driver_before
+    return {"runs": len(tasks), "startup_s": ready - started, "run_s": run_s, "rss": samples,
+            "worker_cpu_s": workers_cpu, "driver_cpu_s": driver_cpu}
 
 
 def main() -> None:
@@ -105,9 +121,14 @@ def main() -> None:
         results = {n: execute(path, n, tmp / f"store{n}") for n in (1, 2)}
         rate = {n: 60 * r["runs"] / r["run_s"] for n, r in results.items()}
         rows = [[n, results[n]["runs"], f"{results[n]['startup_s']:.1f}", f"{results[n]['run_s']:.1f}",
-                 f"{rate[n]:.0f}", f"{rate[n] / (n * rate[1]):.2f}"] for n in (1, 2)]
+                 f"{rate[n]:.0f}", f"{rate[n] / (n * rate[1]):.2f}",
+                 f"{results[n]['worker_cpu_s'] / (n * results[n]['run_s']):.2f}",
+                 f"{1e3 * results[n]['driver_cpu_s'] / results[n]['runs']:.1f}"] for n in (1, 2)]
+        # a worker busy less than 1.0 of the time waited: for the driver, or for a core
+        # taken by another process on a shared machine
         print_table(f"sweep throughput (demo servo, {args.duration:g} s simulated per run)",
-                    ["workers", "runs", "cluster start + imports s", "execution s", "runs/min", "efficiency"], rows,
+                    ["workers", "runs", "cluster start + imports s", "execution s", "runs/min", "efficiency",
+                     "worker CPU / wall", "driver CPU ms/run"], rows,
                     args.out / "sweep_throughput.json" if args.out else None)
 
         long_path = sweep_file(tmp, args.long_runs, args.duration)

@@ -36,6 +36,8 @@ from .task import RunOutcome, execute_task, failed
 START_TOPIC = "cosim-sweep-start"
 #: How long a submitted task may wait for a free worker before its timeout counts anyway (s).
 _START_GRACE_S = 60.0
+#: Runs in flight per worker thread (running + queued on the worker).
+_QUEUED_PER_WORKER = 2
 
 
 class Executor:
@@ -149,6 +151,31 @@ def _allow_failures(count: int, dask_scheduler=None) -> int:
     return old
 
 
+#: What every run imports: loaded when a worker starts (about 2 s), not inside a run's timeout.
+WARM_MODULES = ("cosim.run", "cosim.sweep.task", "fmpy", "pyarrow.parquet", "pandas")
+
+
+def _warm_up_worker(dask_worker=None) -> None:
+    import importlib
+
+    for module in WARM_MODULES:
+        importlib.import_module(module)
+
+
+def _warm_up_plugin():
+    """A worker plugin that imports :data:`WARM_MODULES` on every worker, restarted ones too."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class WarmUp(WorkerPlugin):
+        name = "cosim-sweep-warm-up"
+        idempotent = True
+
+        def setup(self, worker) -> None:
+            _warm_up_worker()
+
+    return WarmUp()
+
+
 def run_on_worker(task: RunTask) -> RunOutcome:
     """The Dask task: announce the start, then run."""
     from distributed import get_worker
@@ -192,6 +219,7 @@ class DaskExecutor(Executor):
         self._allowed_failures = self.client.run_on_scheduler(_allow_failures, 0)
         _install_death_log()
         self.client.run(_install_death_log, nanny=True)
+        self.client.register_plugin(_warm_up_plugin())
         self._started: dict[str, tuple[float, str, int]] = {}
         self.client.subscribe_topic(START_TOPIC, self._on_start)
 
@@ -245,9 +273,13 @@ class DaskExecutor(Executor):
         queue = deque(tasks)
         inflight: dict = {}  # future -> (task, submitted at)
         attempts: dict[str, int] = {}
+        capacity, counted = self.workers, time.time()
         while queue or inflight:
-            capacity = self.workers
-            while queue and len(inflight) < capacity:
+            if time.time() - counted > 1.0:  # workers come and go (restarts, a growing cluster)
+                capacity, counted = self.workers, time.time()
+            # one run queued behind each running one: a worker never waits for the driver to
+            # commit and resubmit. A queued run lost with its worker is resubmitted (no start seen).
+            while queue and len(inflight) < _QUEUED_PER_WORKER * capacity:
                 task = queue.popleft()
                 attempts[task.key] = attempts.get(task.key, 0) + 1
                 future = self.client.submit(run_on_worker, task, key=f"run-{task.key[:20]}-{attempts[task.key]}",
