@@ -13,6 +13,7 @@ components:
     parameters: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45}
   controller:
     fmu: builtin:qp_controller
+    options: {mass_kg: 92.0, height_m: 1.93}  # the controller's own body model
     period_s: 0.001
   plate:
     fmu: builtin:forceplate
