@@ -43,6 +43,7 @@ class GeneratedSources:
     step_name: str
     init_name: str | None
     eval_slots: int
+    check_name: str | None = None
 
 
 def _numel(function: casadi.Function, index: int) -> int:
@@ -108,6 +109,21 @@ def _reshaped_call(function: casadi.Function, symbols: list) -> list:
     return [casadi.densify(casadi.vec(r)) for r in function.call(args)]
 
 
+def wrapped_check(spec: FmuSpec) -> casadi.Function | None:
+    """All parameter checks stacked into one ``(p) -> (k,)`` function (None without checks)."""
+    if not spec.parameter_checks:
+        return None
+    p = casadi.MX.sym("p", len(spec.parameters))
+    values = []
+    for message, check in spec.parameter_checks:
+        if check.n_in() != 1 or _numel(check, 0) != len(spec.parameters) or check.n_out() != 1 \
+                or int(check.size1_out(0) * check.size2_out(0)) != 1:
+            raise ValueError(f"{spec.model_name}: parameter check {message!r} must be (p) -> scalar")
+        (value,) = _reshaped_call(check, [p])
+        values.append(value)
+    return casadi.Function(f"{spec.model_name}_check", [p], [casadi.vertcat(*values)], ["p"], ["c"])
+
+
 def wrapped_functions(spec: FmuSpec) -> tuple[casadi.Function, casadi.Function | None]:
     """The step (and initial-state) functions with the wrapper's fixed signature."""
     _check_sizes(spec)
@@ -156,6 +172,9 @@ def generate_casadi_sources(spec: FmuSpec) -> GeneratedSources:
     generator.add(step)
     if init is not None:
         generator.add(init)
+    check = wrapped_check(spec)
+    if check is not None:
+        generator.add(check)
     with tempfile.TemporaryDirectory(prefix="sts-cosim-codegen-") as tmp:
         generator.generate(str(Path(tmp)) + "/")
         files = {
@@ -172,7 +191,7 @@ def generate_casadi_sources(spec: FmuSpec) -> GeneratedSources:
     else:
         eval_slots = 1
     return GeneratedSources(files, step.name(), init.name() if init is not None else None,
-                            eval_slots)
+                            eval_slots, check.name() if check is not None else None)
 
 
 def model_header(spec: FmuSpec, layout: Layout, sources: GeneratedSources, guid: str) -> str:
@@ -224,6 +243,12 @@ def model_header(spec: FmuSpec, layout: Layout, sources: GeneratedSources, guid:
             f"#define INIT_FN_incref {sources.init_name}_incref",
             f"#define INIT_FN_decref {sources.init_name}_decref",
         ]
+    lines.append(f"#define N_CHECKS {len(spec.parameter_checks)}")
+    if sources.check_name:
+        lines += [f"#define CHECK_FN{suffix} {sources.check_name}{suffix}"
+                  for suffix in ("", "_work", "_checkout", "_release")]
+        lines.append("static const char *const CHECK_MESSAGES[N_CHECKS] = {"
+                     + ", ".join(_c_string(message) for message, _ in spec.parameter_checks) + "};")
     assert names[0] == SAMPLE_PERIOD_NAME
     lines += [
         f"static const double REAL_START[N_REAL] = {_c_array(starts)};",

@@ -279,6 +279,33 @@ static fmi2Status eval_initial_state(Instance *m) {
 }
 #endif
 
+#if N_CHECKS > 0
+/* Every parameter rule is evaluated and each failed one logged, so that a user sees all
+ * that is wrong at once; a rule fails unless its value is > 0 (NaN fails too). */
+static fmi2Status eval_parameter_checks(Instance *m) {
+    double values[N_CHECKS];
+    int mem, flag, i, failed = 0;
+    m->arg[0] = m->st.r + OFF_P;
+    m->res[0] = values;
+    acquire_slot();
+    mem = CHECK_FN_checkout();
+    flag = mem < 0 ? -1 : CHECK_FN(m->arg, m->res, m->iw, m->w, mem);
+    if (mem >= 0) CHECK_FN_release(mem);
+    release_slot();
+    if (flag != 0) {
+        LOG_ERROR(m, "%s: parameter check function failed (return code %d)", MODEL_NAME, flag);
+        return fmi2Error;
+    }
+    for (i = 0; i < N_CHECKS; ++i) {
+        if (!(values[i] > 0.0)) {
+            LOG_ERROR(m, "%s: invalid parameters: %s", MODEL_NAME, CHECK_MESSAGES[i]);
+            failed = 1;
+        }
+    }
+    return failed ? fmi2Error : fmi2OK;
+}
+#endif
+
 static void draw_noise(Rng *g, double *noise) {
     int i;
     for (i = 0; i < N_W; ++i) noise[i] = rng_normal(g);
@@ -382,12 +409,18 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     if (r > sz_res) sz_res = r;
     if (i > sz_iw) sz_iw = i;
     if (w > sz_w) sz_w = w;
-#else
+#endif
+#if N_CHECKS > 0
+    CHECK_FN_work(&a, &r, &i, &w);
+    if (a > sz_arg) sz_arg = a;
+    if (r > sz_res) sz_res = r;
+    if (i > sz_iw) sz_iw = i;
+    if (w > sz_w) sz_w = w;
+#endif
     (void)a;
     (void)r;
     (void)i;
     (void)w;
-#endif
     /* Room for the five step arguments even if CasADi reports fewer. */
     if (sz_arg < 5) sz_arg = 5;
     if (sz_res < 2) sz_res = 2;
@@ -479,6 +512,12 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         LOG_ERROR(m, "%s: this model was discretised for sample_period_s = %.17g s and "
                   "cannot run at %.17g s; rebuild it for the new period", MODEL_NAME,
                   (double)SAMPLE_PERIOD_BUILD, ts);
+        s->mode = MODE_ERROR;
+        return fmi2Error;
+    }
+#endif
+#if N_CHECKS > 0
+    if (eval_parameter_checks(m) != fmi2OK) {
         s->mode = MODE_ERROR;
         return fmi2Error;
     }

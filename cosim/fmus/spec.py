@@ -53,6 +53,11 @@ class FmuSpec:
         Libraries shipped with the casadi wheel to link (e.g. ``"daqpstat"``).
     description : str
         FMI ``description``.
+    parameter_checks : tuple of (str, casadi.Function)
+        Validity rules of the parameters: each ``(message, check)`` with ``check(p) -> c``
+        (a scalar) fails when ``c`` is not > 0. At ``fmi2ExitInitializationMode`` every
+        failed rule is logged (``invalid parameters: message``) and the call returns
+        ``fmi2Error``, before anything is evaluated with those parameters.
     extra : dict
         Free-form options, not part of equality. The builder reads ``extra["seed"]``
         (int, default 0) as the start value of the ``seed`` parameter.
@@ -75,3 +80,4 @@ class FmuSpec:
     description: str = ""
     extra: dict = field(default_factory=dict, compare=False, hash=False)
     sample_period_fixed: bool = False
+    parameter_checks: tuple[tuple[str, casadi.Function], ...] = ()

@@ -215,3 +215,24 @@ def test_names_with_quotes_and_non_ascii_reach_messages_intact(fmu_dir, slave_fa
     with pytest.raises(FMICallException):
         slave.set(**{name: 1.0})
     assert f"'{name}' is an output" in slave.messages[-1]
+
+
+def test_parameter_checks_name_every_invalid_parameter_at_initialisation(fmu_dir, slave_factory):
+    x, u, t = casadi.SX.sym("x", 0), casadi.SX.sym("u"), casadi.SX.sym("t")
+    p = casadi.SX.sym("p", 2)  # gain, friction
+    step = casadi.Function("checked", [x, u, p, t], [x, p[0] * u])
+    checks = (("gain must be >= 0", casadi.Function("c0", [p], [p[0] + 1e-300])),
+              ("friction must be > 0", casadi.Function("c1", [p], [p[1]])))
+    spec = FmuSpec("checked_gain", step, inputs=(Port("u"),), outputs=(Port("y"),),
+                   parameters=(Port("gain", "", 1.0), Port("friction", "", 0.5)), parameter_checks=checks)
+    fmu = build_fmu(spec, fmu_dir)
+    good = slave_factory(fmu)
+    good.initialize()
+    bad = slave_factory(fmu)
+    bad.fmu.setupExperiment(startTime=0.0)
+    bad.fmu.enterInitializationMode()
+    bad.set(gain=-2.0, friction=0.0)
+    with pytest.raises(FMICallException):
+        bad.fmu.exitInitializationMode()
+    assert bad.messages[-2:] == ["checked_gain: invalid parameters: gain must be >= 0",
+                                 "checked_gain: invalid parameters: friction must be > 0"]
