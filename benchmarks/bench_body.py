@@ -2,13 +2,28 @@
 
 Run ``python benchmarks/bench_body.py`` (``--steps``, ``--repeats`` to change the effort).
 Each case starts seated at rest and follows the holding torques plus a smooth push, so the
-contacts stay active. Besides the full step (torques in, integration, all outputs) the table
-shows the integration alone (Exudyn's ``SolveSteps``) for the native cases.
+contacts stay active. The native body is driven as the master drives it (a writer and a
+reader bound once), with its outputs computed both ways, side by side in one run:
+
+- ``reference``: quantity by quantity with the NumPy kinematics
+  (:meth:`BodyPlant.update_outputs_reference`, the computation every step used to run);
+- ``compiled``: one CasADi function of the raw Exudyn state (:mod:`components.body.output_function`).
+
+Besides the full step (torques in, integration, all outputs out) the table shows Exudyn's
+``SolveSteps`` alone and the output computation alone (repeated at the final state).
+The FMU always runs the compiled outputs.
+
+Before the compiled outputs (commit 5d55e4e, this script's former version, same 2-core
+Xeon shared with other work, so loaded), µs per step: native welded RK4 189, welded
+generalized-α 264, contact RK4 851, contact generalized-α 906; FMU welded RK4 246, FMU
+welded generalized-α 230. The reference rows below are not quite those numbers: they share
+the other savings of the step (settings bound once, no end-of-step accelerations in RK4).
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import tempfile
 import time
@@ -30,26 +45,29 @@ CASES = (
     ("contact", "rk4", None),
     ("contact", "generalized_alpha", 1e-3),
 )
+OUTPUT_PATHS = ("reference", "compiled")
 
 
 def push(static: np.ndarray, t: float) -> np.ndarray:
     return static + np.array([5.0 * np.sin(2 * np.pi * t), 10.0 * np.sin(np.pi * t), -5.0 * np.sin(np.pi * t)])
 
 
-def time_native(foot_model, integrator, internal_step_s, steps):
+def time_native(foot_model, integrator, internal_step_s, steps, reference_outputs):
+    """Seconds for ``steps`` full steps, for as many integrations alone, and for one output update."""
     body = BodyComponent(foot_model=foot_model, integrator=integrator, internal_step_s=internal_step_s)
     body.setup(0.0, {})
-    inputs = np.array([body.reference(n) for n in INPUT_NAMES])
-    outputs = np.array([body.reference(n) for n in OUTPUT_NAMES])
-    values = np.zeros(len(outputs))
-    static = body.static_torques
-    integration = 0.0
+    body.plant.reference_outputs = reference_outputs
+    torques = np.zeros(len(INPUT_NAMES))
+    values = np.zeros(len(OUTPUT_NAMES))
+    write = body.real_writer(np.array([body.reference(n) for n in INPUT_NAMES]), torques)
+    read = body.real_reader(np.array([body.reference(n) for n in OUTPUT_NAMES]), values)
+    pushes = [push(body.static_torques, k * STEP_S) for k in range(steps)]
     start = time.perf_counter()
     for k in range(steps):
-        t = k * STEP_S
-        body.set_real(inputs, push(static, t))
-        body.do_step(t, STEP_S)
-        body.get_real(outputs, values)
+        torques[:] = pushes[k]
+        write()
+        body.do_step(k * STEP_S, STEP_S)
+        read()
     total = time.perf_counter() - start
     # The integration alone, continuing from where the full steps left the body.
     plant = body.plant
@@ -58,7 +76,11 @@ def time_native(foot_model, integrator, internal_step_s, steps):
     for k in range(1, steps + 1):
         plant.body.advance_to(t0 + k * STEP_S)
     integration = time.perf_counter() - start
-    return total, integration
+    start = time.perf_counter()
+    for _ in range(steps):
+        plant.update_outputs()
+    outputs = (time.perf_counter() - start) / steps
+    return total, integration, outputs
 
 
 def time_fmu(path, steps):
@@ -88,34 +110,47 @@ def time_fmu(path, steps):
     return total
 
 
+def spread(samples: list[float]) -> tuple[float, float]:
+    """Median and half the interquartile range."""
+    samples = sorted(samples)
+    if len(samples) >= 4:
+        q = statistics.quantiles(samples, n=4)
+    else:
+        q = [samples[0], samples[len(samples) // 2], samples[-1]]
+    return statistics.median(samples), (q[2] - q[0]) / 2
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/body_step.json"))
     args = parser.parse_args()
     us = lambda seconds: seconds / args.steps * 1e6  # noqa: E731
     rows = []
     for foot_model, integrator, internal in CASES:
         step = internal if internal is not None else (1e-3 if foot_model == "welded" else 2.5e-4)
-        integration = []
-
-        def native():
-            total, solve = time_native(foot_model, integrator, internal, args.steps)
-            integration.append(solve)
-            return total
-
-        median, spread = repeat(native, args.repeats)
-        rows.append(["native", foot_model, integrator, f"{step * 1e3:g}", f"{us(median):.0f} ± {us(spread):.0f}",
-                     f"{us(float(np.median(integration))):.0f}"])
+        samples = {path: [] for path in OUTPUT_PATHS}
+        # Both output paths alternate within each repeat, so that a busy machine slows both.
+        for _ in range(args.repeats):
+            for path in OUTPUT_PATHS:
+                samples[path].append(time_native(foot_model, integrator, internal, args.steps, path == "reference"))
+        for path in OUTPUT_PATHS:
+            total, total_spread = spread([s[0] for s in samples[path]])
+            solve = statistics.median(s[1] for s in samples[path])
+            outputs = statistics.median(s[2] for s in samples[path])
+            rows.append(["native", foot_model, integrator, f"{step * 1e3:g}", path,
+                         f"{us(total):.0f} ± {us(total_spread):.0f}", f"{us(solve):.0f}", f"{outputs * 1e6:.1f}"])
     with tempfile.TemporaryDirectory(prefix="bench_body_") as temp:
         for foot_model, integrator, internal in CASES[:2]:
             options = {"foot_model": foot_model, "integrator": integrator}
             path = build_body_fmu(Path(temp) / integrator, **options)
-            median, spread = repeat(lambda: time_fmu(path, args.steps), args.repeats)
-            rows.append(["FMU (fmpy)", foot_model, integrator, "1", f"{us(median):.0f} ± {us(spread):.0f}", "-"])
+            median, half_iqr = repeat(lambda: time_fmu(path, args.steps), args.repeats)
+            rows.append(["FMU (fmpy)", foot_model, integrator, "1", "compiled", f"{us(median):.0f} ± {us(half_iqr):.0f}",
+                         "-", "-"])
     title = f"Body: microseconds per {STEP_S * 1e3:g} ms communication step ({args.steps} steps, seated, contacts active)"
-    headers = ["path", "feet", "integrator", "internal step ms", "us/step", "of which SolveSteps us"]
+    headers = ["path", "feet", "integrator", "internal step ms", "outputs", "us/step", "of which SolveSteps us",
+               "outputs alone us"]
     print_table(title, headers, rows, out=args.json)
     return 0
 
