@@ -19,7 +19,11 @@ NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 
 
 def export_osp(system: System, out_dir: Path) -> Path:
-    """Write ``out_dir/OspSystemStructure.xml`` and copy the FMUs beside it; returns the file."""
+    """Write ``out_dir/OspSystemStructure.xml`` and copy the FMUs beside it; returns the file.
+
+    The components of ``system`` are set up on the way (to find the initial values of the
+    linked inputs); close the system afterwards.
+    """
     scenario, source = system.scenario, system.source
     if scenario.algorithm != "jacobi":
         raise ScenarioError(source, "algorithm", "only the Jacobi scheme has a libcosim counterpart (fixedStep)")
@@ -36,6 +40,14 @@ def export_osp(system: System, out_dir: Path) -> Path:
         if spec.saturation is not None:
             raise ScenarioError(source, f"links.{link.name}.saturation", "link impairments cannot be exported")
 
+    # libcosim initialises every FMU with its inputs at their start values; ours sets linked
+    # inputs to their senders' initial outputs first. Writing those as initial values makes
+    # both start from the same, consistent state.
+    from .master import Master
+
+    master = Master(system)
+    master.initialise()
+    linked = {(link.target, var) for link in system.links for var in link.target_vars}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ET.register_namespace("", NAMESPACE)
@@ -51,7 +63,8 @@ def export_osp(system: System, out_dir: Path) -> Path:
         element = ET.SubElement(simulators, f"{{{NAMESPACE}}}Simulator", name=name, source=target.name,
                                 stepSize=repr(float(scenario.period_of(name))))
         spec = scenario.components[name]
-        values = {**spec.parameters, **spec.inputs}
+        values = {**spec.parameters, **spec.inputs,
+                  **{var: value for var, value in master.initial_inputs[name].items() if (name, var) in linked}}
         if values:
             initial = ET.SubElement(element, f"{{{NAMESPACE}}}InitialValues")
             types = {v.name: v.type for v in component.variables}

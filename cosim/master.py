@@ -100,17 +100,18 @@ class Master:
     def _period_steps(self, name: str) -> int:
         return int(round(self.scenario.period_of(name) / self.scenario.step_s))
 
-    def run(self, progress: Callable[[int, int], None] | None = None) -> tuple:
-        """Set up, step and record. Returns ``(frame, stats)``; raises :class:`RunError`."""
-        scenario, system = self.scenario, self.system
-        h, t0 = scenario.step_s, scenario.start_s
-        total_steps = int(round(scenario.duration_s / h))
-        start_clock = wallclock.perf_counter()
+    def initialise(self) -> list[tuple]:
+        """Set every component up, senders first, with its linked inputs at their initial values.
 
-        # -- set up every component, senders first, and lay out the global buffers --------
-        # Components are initialised in the order senders → receivers (cycles broken in
-        # declaration order), each with its linked inputs at the senders' initial outputs, so
-        # that e.g. a filter starts in steady state for the load it really sees at t0.
+        Components are initialised in the order senders → receivers (cycles broken in
+        declaration order), each with its linked inputs at the senders' initial outputs, so
+        that e.g. a filter starts in steady state for the load it really sees at t0.
+        Returns, per component in declaration order, ``(name, component, input names,
+        output names, initial input values)``; ``self.initial_inputs`` maps each component
+        to the input values it was initialised with.
+        """
+        scenario, system = self.scenario, self.system
+        t0 = scenario.start_s
         initial_outputs: dict[str, dict[str, float]] = {}
         layout_by_name = {}
         for name in derived_order(list(system.components), system.links, through_latency=True):
@@ -135,7 +136,17 @@ class Master:
                 raise RunError(f"component '{name}': setup failed: {exc}") from None
             initial_outputs[name] = dict(zip(out_names, values.tolist()))
             layout_by_name[name] = (name, comp, in_names, out_names, [start_inputs[n] for n in in_names])
-        layout = [layout_by_name[name] for name in system.components]
+        self.initial_inputs = {name: dict(zip(item[2], item[4])) for name, item in layout_by_name.items()}
+        return [layout_by_name[name] for name in system.components]
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> tuple:
+        """Set up, step and record. Returns ``(frame, stats)``; raises :class:`RunError`."""
+        scenario, system = self.scenario, self.system
+        h, t0 = scenario.step_s, scenario.start_s
+        total_steps = int(round(scenario.duration_s / h))
+        start_clock = wallclock.perf_counter()
+
+        layout = self.initialise()
         n_in = sum(len(item[2]) for item in layout)
         n_out = sum(len(item[3]) for item in layout)
         self.inputs = inputs = np.zeros(n_in)
