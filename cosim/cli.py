@@ -232,6 +232,13 @@ def cmd_sweep(args) -> int:
                   f"[red]{report.failed} failed[/]) in {report.wall_s:.1f} s on {report.workers} workers "
                   f"({rate:.0f} runs/min)")
     console.print(f"results: {report.folder} (table.parquet)")
+    if report.failed:
+        import pandas as pd
+
+        table = pd.read_parquet(report.folder / "table.parquet")
+        reasons = table.loc[table["status"] == "failed", "error"].value_counts()
+        for reason, count in reasons.head(5).items():
+            console.print(f"  [red]{count} failed[/]: {reason}")
     for figure in draw_maps(report.folder):
         console.print(f"  {figure.relative_to(report.folder)}")
     return 0
