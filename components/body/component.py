@@ -81,45 +81,34 @@ class BodyComponent(Component):
         self._values[:self._n_in] = self.plant.static_torques
         self._values[self._n_in:first_parameter] = self.plant.outputs
 
-    def _check_settable(self, references: np.ndarray) -> np.ndarray:
+    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
         references = np.asarray(references)
         if np.any((references < 0) | (references >= self._n_in)):
             bad = [self._variables[r].name for r in references if not 0 <= r < self._n_in]
             raise ComponentError(f"body: only the torques can be set during simulation (not {', '.join(bad)})")
-        return references
-
-    def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
-        self._values[self._check_settable(references)] = values
+        self._values[references] = values
 
     def get_real(self, references: np.ndarray, out: np.ndarray) -> None:
         out[:] = self._values[references]
 
     def real_writer(self, references: np.ndarray, values: np.ndarray):
-        # Checked once here rather than on every step; all torques in port order (the usual
-        # binding) become a plain slice copy.
-        references = self._check_settable(references).copy()
+        # The usual binding, all torques in port order, needs neither the check nor the
+        # fancy indexing of set_real on every step: a slice copy.
         if np.array_equal(references, np.arange(self._n_in)):
             torques = self._values[:self._n_in]
 
             def write() -> None:
                 torques[:] = values
-        else:
-            target = self._values
-
-            def write() -> None:
-                target[references] = values
-        return write
+            return write
+        return super().real_writer(references, values)
 
     def real_reader(self, references: np.ndarray, out: np.ndarray):
-        # A run of consecutive references (e.g. all outputs in port order) reads as one slice.
-        references = np.array(references, dtype=np.intp)
-        first = int(references[0]) if len(references) else 0
-        if len(references) and 0 <= first and np.array_equal(references, np.arange(first, first + len(references))) \
-                and first + len(references) <= len(self._values):
-            source = self._values[first:first + len(references)]
+        # Likewise all outputs in port order read as one slice copy.
+        if np.array_equal(references, np.arange(self._n_in, self._n_in + self._n_out)):
+            outputs = self._values[self._n_in:self._n_in + self._n_out]
 
             def read() -> None:
-                out[:] = source
+                out[:] = outputs
             return read
         return super().real_reader(references, out)
 

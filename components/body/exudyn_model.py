@@ -485,7 +485,8 @@ class ExudynBody:
             # The outputs solve for the accelerations themselves (see state()); Exudyn's own
             # end-of-step solve would cost one more right-hand side per step and change
             # nothing in the trajectory.
-            explicit = ti.explicit if hasattr(ti, "explicit") else ti.explicitIntegration  # older Exudyn: explicitIntegration
+            # (Older Exudyn names these settings explicitIntegration.)
+            explicit = ti.explicit if hasattr(ti, "explicit") else ti.explicitIntegration
             explicit.computeEndOfStepAccelerations = False
             self.solver = exu.MainSolverExplicit()
         else:
