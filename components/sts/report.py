@@ -43,6 +43,13 @@ def body_parameters(info: dict) -> BodyParameters:
     )
 
 
+def summarize(result, folder: Path) -> dict:
+    """The summary of a sit-to-stand run without figures (for sweeps: many runs, no pictures)."""
+    frame = result.frame
+    rise = Rise.from_frame(frame, body_parameters(result.info))
+    return compute(rise, _outputs(frame, "plate", PLATE_SIGNALS), _outputs(frame, "controller"))
+
+
 def postprocess(result, folder: Path) -> dict:
     """Compute the summary of a sit-to-stand run and draw its figures into ``folder``."""
     frame = result.frame
