@@ -13,11 +13,12 @@ Besides the full step (torques in, integration, all outputs out) the table shows
 ``SolveSteps`` alone and the output computation alone (repeated at the final state).
 The FMU always runs the compiled outputs.
 
-Before the compiled outputs (commit 5d55e4e, this script's former version, same 2-core
-Xeon shared with other work, so loaded), µs per step: native welded RK4 189, welded
-generalized-α 264, contact RK4 851, contact generalized-α 906; FMU welded RK4 246, FMU
-welded generalized-α 230. The reference rows below are not quite those numbers: they share
-the other savings of the step (settings bound once, no end-of-step accelerations in RK4).
+Before the compiled outputs (commit 5ee97f5 with this script's former version, on the same
+shared 2-core Xeon, two runs at load averages 2.3 and 5.3), µs per step: native welded RK4
+94 / 191, welded generalized-α 126 / 282, contact RK4 369 / 919, contact generalized-α
+403 / 1072; FMU welded RK4 130 / 248, FMU welded generalized-α 139 / 349. The reference rows
+below are a little faster than those: they share the step's other savings (solver settings
+bound once, no end-of-step accelerations in RK4, writer and reader bound once).
 """
 
 from __future__ import annotations
