@@ -52,6 +52,10 @@ INTEGRATORS = ("rk4", "generalized_alpha")
 # Half-width of the seat and ground triangles, m: far larger than any excursion of the body.
 _PLANE_HALF_SIZE_M = 50.0
 
+#: Fraction of its radius by which a contact sphere may sink before the run stops: deeper,
+#: its centre would soon cross the plane and the contact normal flip.
+PENETRATION_LIMIT = 0.9
+
 
 @dataclass(frozen=True)
 class ContactSettings:
@@ -620,7 +624,7 @@ class ExudynBody:
         frames = self.chain.frames(z) if frames is None else frames
         for contact in self._contacts:
             gap = self.contact_gap(contact, z, frames)
-            if gap <= -0.9 * contact.radius_m:
+            if gap <= -PENETRATION_LIMIT * contact.radius_m:
                 raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact "
                                    f"sphere radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
 

@@ -23,13 +23,12 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from components.body.exudyn_model import PENETRATION_LIMIT
 from components.body.ports import OUTPUT_NAMES
 
 #: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
 LOADED_FRACTION = 1e-3
 
-#: A contact sphere that sank by this fraction of its radius would soon flip its normal.
-PENETRATION_LIMIT = 0.9
 
 
 def _solve(matrix: list[list], rhs: list) -> list:
@@ -62,7 +61,8 @@ class OutputFunction:
     Parameters
     ----------
     body : ExudynBody
-        Defines the chain, the contacts and the raw state layout; not read here.
+        Its chain, contacts and raw state layout define the function; its state is only
+        read later, through :attr:`raw`.
 
     Attributes
     ----------
@@ -118,8 +118,7 @@ class OutputFunction:
         margins = []
         contact_wrenches = {}
         for k, contact in enumerate(body.contacts):
-            centre_y = chain.point_from(frames[contact.centre.body], contact.centre.local_m)[1]
-            gap = centre_y - contact.radius_m - contact.plane_y_m
+            gap = body.contact_gap(contact, z, frames)
             margins.append(gap + PENETRATION_LIMIT * contact.radius_m)
             fx, fy, _ = block(layout.contact_force(k))
             px, py = body.contact_point_of(contact, frames)
@@ -154,9 +153,6 @@ class OutputFunction:
             "ground_fx": ground[0], "ground_fy": ground[1], "ground_mz": ground[2],
             "cop_x": cop, "cop_valid": valid, "zmp_x": zmp,
         }
-        missing = set(OUTPUT_NAMES) - set(values)
-        if missing:
-            raise AssertionError(f"output function lacks {', '.join(sorted(missing))}")
         outputs = [ca.SX(values[name]) for name in OUTPUT_NAMES]
         checksum = sum(outputs[1:], outputs[0])
         margin = ca.SX(1.0)
