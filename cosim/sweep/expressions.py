@@ -29,9 +29,15 @@ def _signal(frame, name: str) -> np.ndarray:
     return frame[name].to_numpy()
 
 
-def _functions(frame) -> dict[str, Any]:
-    """Functions an expression may call; signal functions read the recorded ``frame``."""
+def _functions(frame, names: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Functions an expression may call; signal functions read the recorded ``frame``.
+
+    ``get("name", default)`` is a summary key or axis that only some runs have (a diagnostic
+    that one controller of a facet reports and the other does not), ``default`` otherwise.
+    """
+    known = {} if names is None else names
     return {
+        "get": lambda name, default=None: known.get(name, default),
         "abs": abs, "min": min, "max": max, "round": round, "float": float, "bool": bool,
         "sqrt": math.sqrt, "log10": math.log10, "isfinite": lambda v: bool(np.all(np.isfinite(v))),
         "final": lambda name: float(_signal(frame, name)[-1]),
@@ -69,7 +75,7 @@ def evaluate(text: str, names: Mapping[str, Any], frame=None) -> Any:
         If the expression names something the run did not produce.
     """
     code = compile(ast.parse(text, mode="eval"), "<metric>", "eval")
-    scope = {**_functions(frame), **names}
+    scope = {**_functions(frame, names), **names}
     missing = [n.id for n in ast.walk(ast.parse(text, mode="eval")) if isinstance(n, ast.Name) and n.id not in scope]
     if missing:
         raise KeyError(f"'{missing[0]}' is neither a summary key, an axis nor a function")

@@ -1,0 +1,401 @@
+"""Linear stability of the sit-to-stand loop about quiet standing, for the sweep's prediction hook.
+
+The loop is linearised about quiet standing: upright (q = 0), at rest, seat released, the
+controller at the end of its trajectory. Its pieces:
+
+* **plant**: the body's equations of motion ``M(q) q̈ + N(q, q̇) = G(q) + τ``
+  (:class:`components.body.symbolic.SymbolicBody`, built from the *body* component's subject),
+  linearised with CasADi Jacobians: state ``x = (δq, δq̇)`` (6,), input ``δτ`` (3,),
+  ``ẋ = A x + B δτ``. At rest N is quadratic in q̇ and the equilibrium torque cancels G, so
+  ``A = [[0, I], [M₀⁻¹ ∂G/∂q, 0]]`` and ``B = [[0], [M₀⁻¹]]``; gravity makes A unstable
+  (an inverted pendulum). The knee's hyper-extension stop sits at ``q_knee = 0``; the
+  linearisation is on its open side (slightly flexed knee), where the stop exerts nothing.
+* **controller**: its torque law about standing, ``δτ = K_c x`` with K_c (3, 6) the Jacobian
+  of the controller FMU's own step function (the CasADi function its C code is generated
+  from) with respect to the measured joint state, at standing and a time past the end of
+  every reference. For the PD this is ``-∂G/∂q`` (gravity compensation) minus its LQR gain,
+  by automatic differentiation. The QP step calls a conic solver, which CasADi does not
+  differentiate: its gain is a one-sided finite difference of the step towards a flexed
+  knee (see :func:`controller_gain`); no inequality is active there, so the QP solution is a
+  smooth function of the state and the difference is its derivative.
+* **timing** (Jacobi master, base step h, controller period P = N h): the controller samples at
+  t_m = m P and sees the body's state ``x(t_m − L)`` through the feedback link (L = latency,
+  whole base steps); its torque becomes visible one period later (the co-simulation's
+  exchange delay) and is held over ``[t_m + P, t_m + 2 P)``. The torque applied over period m
+  is therefore ``K_c x(m P − P − L)``: a pure delay of ``1 + L/P`` controller periods.
+  ``cosim info`` reports this loop as ``h + P + L`` (body step + controller period + link);
+  the body's own step is the zero-order hold that the discretisation below already models.
+  A latency of the torque link adds to L (exact when it is a multiple of P).
+
+The plant is discretised at P with ``control.c2d`` (zero-order hold: the torque is constant
+over each period). A delay ``1 + L/P = d + f`` periods (d whole, 0 ≤ f < 1) is ``z⁻ᵈ`` on the
+sampled state, plus, for a fractional part, the state a fraction ``1 − f`` into a period,
+``x(t₀ + (1 − f) P) = Φ((1 − f) P) x(t₀) + Γ((1 − f) P) τ(t₀)`` (also from ``control.c2d``),
+which is exact for a latency that is no multiple of the period. The loop is stable when the
+spectral radius of the augmented one-period map is below one.
+
+What this predicts is the stability of *standing*: the rise itself (seated dynamics, the
+seat-off transient, torque limits, QP constraints, the knee stop) is not in the model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import casadi as ca
+import control
+import numpy as np
+import pandas as pd
+
+from components.body.anthropometrics import BodyParameters
+from components.body.symbolic import SymbolicBody
+
+#: Time past the start of the controller (s) at which its law is linearised: beyond the end of
+#: every reference segment (onset + flexion + rise of the PD, posture and head references of
+#: the QP after seat-off), so that only the feedback about standing remains.
+STANDING_TIME_S = 20.0
+#: Seat-off time written into the QP's memory for the standing state (s since start).
+QP_SEAT_OFF_S = 1.0
+#: One-sided finite-difference step of the QP gain (rad, rad/s), towards a flexed knee.
+QP_GAIN_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class StandingLoop:
+    """The linearised standing loop of one scenario.
+
+    Attributes
+    ----------
+    a : ndarray (6, 6)
+        Continuous plant matrix, 1/s and 1/s².
+    b : ndarray (6, 3)
+        Continuous input matrix, 1/(kg·m²).
+    gain : ndarray (3, 6)
+        Controller torque law ``δτ = gain @ (δq, δq̇)``, N·m/rad and N·m·s/rad.
+    step_s : float
+        Base step h of the master (s).
+    period_s : float
+        Controller period P (s), a whole number of base steps.
+    latency_steps : int
+        Feedback plus torque link latency, base steps.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    gain: np.ndarray
+    step_s: float
+    period_s: float
+    latency_steps: int
+
+    @property
+    def period_steps(self) -> int:
+        """Controller period in base steps, N = P / h."""
+        return max(1, int(round(self.period_s / self.step_s)))
+
+    def with_latency(self, latency_steps: int) -> StandingLoop:
+        """The same loop with another link latency (base steps)."""
+        return StandingLoop(self.a, self.b, self.gain, self.step_s, self.period_s, int(latency_steps))
+
+
+# ------------------------------------------------------------------------------- the plant
+
+def plant_linearisation(body: SymbolicBody) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous linearisation of the body about upright standing at rest.
+
+    Parameters
+    ----------
+    body : SymbolicBody
+        The plant's model.
+
+    Returns
+    -------
+    a : ndarray (6, 6)
+        ``∂ẋ/∂x`` for ``x = (q, q̇)`` at q = q̇ = 0 and the equilibrium torque.
+    b : ndarray (6, 3)
+        ``∂ẋ/∂τ`` there.
+    tau0 : ndarray (3,)
+        Equilibrium torque ``−G(0)``, N·m (zero for an upright body whose segment CoMs lie
+        on their axes).
+    """
+    q, dq = body.q, body.dq
+    tau = ca.SX.sym("tau", 3)
+    ddq = ca.solve(body.M(q), body.G(q) + tau - body.N(q, dq))
+    state = ca.vertcat(q, dq)
+    xdot = ca.vertcat(dq, ddq)
+    jac = ca.Function("standing_jacobians", [q, dq, tau], [ca.jacobian(xdot, state), ca.jacobian(xdot, tau)])
+    tau0 = -body.gravity(np.zeros(3))
+    a, b = jac(np.zeros(3), np.zeros(3), tau0)
+    return np.array(a), np.array(b), tau0
+
+
+@lru_cache(maxsize=8)
+def _plant(mass_kg: float, height_m: float, table: str, gravity_m_s2: float) -> tuple[np.ndarray, np.ndarray]:
+    params = BodyParameters.from_subject(mass_kg, height_m, table)
+    if not math.isclose(params.gravity_m_s2, gravity_m_s2):
+        params = replace(params, gravity_m_s2=gravity_m_s2)
+    a, b, _ = plant_linearisation(SymbolicBody(params))
+    return a, b
+
+
+def body_plant(component: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the scenario's ``body`` component (its subject; defaults as the body's)."""
+    from components.body.ports import PARAMETER_DEFAULTS
+
+    parameters = {**PARAMETER_DEFAULTS, **(component.get("parameters") or {})}
+    table = (component.get("options") or {}).get("table", "de_leva")
+    return _plant(float(parameters["mass_kg"]), float(parameters["height_m"]), table, float(parameters["gravity_m_s2"]))
+
+
+# -------------------------------------------------------------------------- the controller
+
+def _standing_inputs(spec) -> tuple[np.ndarray, np.ndarray]:
+    """The FMU state ``x`` and parameter vector ``p`` of a controller standing after its rise."""
+    names = [port.name for port in spec.states]
+    x = np.array([port.start for port in spec.states], dtype=float)
+    x[names.index("started")] = 1.0
+    x[names.index("start_time")] = 0.0
+    if "seated" in names:  # the QP: seat released, its references started at seat-off
+        x[names.index("seated")] = 0.0
+        x[names.index("seat_off_time")] = QP_SEAT_OFF_S
+        x[names.index("head_height_at_seat_off")] = _parameter(spec, "head_target_height_m")
+    p = np.array([port.start for port in spec.parameters], dtype=float)
+    return x, p
+
+
+def _parameter(spec, name: str) -> float:
+    return next(port.start for port in spec.parameters if port.name == name)
+
+
+def controller_gain(spec, parameters: dict | None = None) -> np.ndarray:
+    """Torque gain ``∂τ/∂(q, q̇)`` (3, 6) of a controller FMU's step function at standing.
+
+    Parameters
+    ----------
+    spec : FmuSpec
+        The controller's spec (``step: (x, u, p, t) -> (x_next, y)`` with ``u = (q, q̇)`` and
+        the torques first in ``y``).
+    parameters : dict, optional
+        Scenario overrides of its tunable parameters, by name.
+
+    Returns
+    -------
+    ndarray (3, 6)
+        N·m/rad (first three columns) and N·m·s/rad.
+
+    Notes
+    -----
+    A step without a solver call is differentiated exactly (CasADi AD). The QP step is
+    differenced forwards (``+QP_GAIN_STEP`` on each input): on that side the knee is flexed
+    or flexing, the QP's knee barrier (active exactly at q_knee = 0, q̇_knee ≤ 0) is open and
+    the solution is smooth; on the other side the barrier takes the knee over, like the
+    body's own knee stop.
+    """
+    x, p = _standing_inputs(spec)
+    names = [port.name for port in spec.parameters]
+    for name, value in (parameters or {}).items():
+        if name in names:
+            p[names.index(name)] = float(value)
+    u = ca.MX.sym("u", 6)
+    tau = spec.step(x, u, p, STANDING_TIME_S)[1][0:3]
+    try:
+        gain = np.array(ca.Function("gain", [u], [ca.jacobian(tau, u)])(np.zeros(6)))
+        if np.all(np.isfinite(gain)):
+            return gain
+    except RuntimeError:
+        pass  # a conic solver in the step: no derivative, difference it
+
+    def torque(state: np.ndarray) -> np.ndarray:
+        return np.array(spec.step(x, state, p, STANDING_TIME_S)[1]).ravel()[0:3]
+
+    base = torque(np.zeros(6))
+    columns = [(torque(QP_GAIN_STEP * np.eye(6)[i]) - base) / QP_GAIN_STEP for i in range(6)]
+    return np.column_stack(columns)
+
+
+def _spec_functions() -> dict:
+    from components.controller.pd_controller import pd_controller_spec
+    from components.controller.qp_controller import qp_controller_spec
+
+    return {"qp_controller": qp_controller_spec, "pd_controller": pd_controller_spec}
+
+
+@lru_cache(maxsize=16)
+def _gain_of(identity: str) -> np.ndarray:
+    component = json.loads(identity)
+    name = component["fmu"].removeprefix("builtin:")
+    functions = _spec_functions()
+    if name not in functions:
+        raise ValueError(f"no standing linearisation for builtin:{name} (known: {', '.join(functions)})")
+    # the gains do not depend on the sample period: one build of the law serves all periods
+    options = {k: v for k, v in (component.get("options") or {}).items() if k != "sample_period_s"}
+    return controller_gain(functions[name](**options), component.get("parameters") or {})
+
+
+def controller_gain_of(component: dict) -> np.ndarray:
+    """Standing gain (3, 6) of a scenario's ``controller`` component (a builtin controller FMU).
+
+    The gains do not depend on the sample period (both laws are evaluated per sample), so one
+    evaluation serves every period of a sweep.
+    """
+    fmu = str(component.get("fmu", ""))
+    if not fmu.startswith("builtin:"):
+        raise ValueError(f"the standing prediction needs a builtin controller FMU (got {fmu!r})")
+    identity = json.dumps({"fmu": fmu, "options": component.get("options") or {},
+                           "parameters": component.get("parameters") or {}}, sort_keys=True)
+    return _gain_of(identity)
+
+
+# ------------------------------------------------------------------------------ the loop
+
+def standing_loop(scenario: dict) -> StandingLoop:
+    """The linearised standing loop of a resolved sit-to-stand scenario.
+
+    Uses components ``body`` and ``controller`` and the links from body to controller
+    (feedback) and back (torques).
+    """
+    components = scenario["components"]
+    a, b = body_plant(components["body"])
+    controller = components["controller"]
+    step = float(scenario["step_s"])
+    latency = 0.0
+    for link in scenario.get("links", {}).values():
+        sources = link["from"] if isinstance(link["from"], list) else [link["from"]]
+        targets = link["to"] if isinstance(link["to"], list) else [link["to"]]
+        forward = all(str(s).startswith("body.") for s in sources) and all(str(t).startswith("controller.") for t in targets)
+        back = all(str(s).startswith("controller.") for s in sources) and all(str(t).startswith("body.") for t in targets)
+        if forward or back:
+            latency += float(link.get("latency_s") or 0.0)
+    return StandingLoop(a=a, b=b, gain=controller_gain_of(controller), step_s=step,
+                        period_s=float(controller.get("period_s") or step),
+                        latency_steps=int(round(latency / step)))
+
+
+def _discrete(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    plant = control.ss(a, b, np.eye(a.shape[0]), np.zeros((a.shape[0], b.shape[1])))
+    sampled = control.c2d(plant, dt, method="zoh")
+    return np.asarray(sampled.A), np.asarray(sampled.B)
+
+
+def period_map(loop: StandingLoop) -> np.ndarray:
+    """The closed loop's linear map over one controller period.
+
+    State ``(x_m, x_{m−1}, …, x_{m−k}, τ_{m−1}, …, τ_{m−k})`` with x (6,) the sampled plant
+    state and τ (3,) the torque applied over a period, k the delay in whole periods (plus one
+    for a fractional part). Returns a square ndarray of size ``6 (k + 1) + 3 k``.
+    """
+    n = loop.period_steps
+    whole, fraction = divmod(n + loop.latency_steps, n)  # delay in periods: whole + fraction/n
+    ad, bd = _discrete(loop.a, loop.b, loop.period_s)
+    if fraction:
+        # the sample is taken (n - fraction) base steps into the period `whole + 1` back
+        phi, gamma = _discrete(loop.a, loop.b, (n - fraction) * loop.step_s)
+        k = whole + 1
+    else:
+        phi, gamma = np.eye(6), np.zeros((6, 3))
+        k = whole
+    nx, nu = 6, 3
+    size = nx * (k + 1) + nu * k
+    xs = lambda i: slice(nx * i, nx * (i + 1))  # noqa: E731 - x_{m-i}
+    us = lambda i: slice(nx * (k + 1) + nu * (i - 1), nx * (k + 1) + nu * i)  # noqa: E731 - tau_{m-i}, i >= 1
+    # τ_m = K_c (Φ x_{m−k} + Γ τ_{m−k}): the measured state, k periods old (Γ = 0 without fraction)
+    torque = np.zeros((nu, size))
+    torque[:, xs(k)] = loop.gain @ phi
+    if fraction:
+        torque[:, us(k)] = loop.gain @ gamma
+    out = np.zeros((size, size))
+    out[xs(0), xs(0)] = ad
+    out[xs(0)] = out[xs(0)] + bd @ torque
+    for i in range(1, k + 1):
+        out[xs(i), xs(i - 1)] = np.eye(nx)
+    out[us(1)] = torque
+    for i in range(2, k + 1):
+        out[us(i), us(i - 1)] = np.eye(nu)
+    return out
+
+
+def spectral_radius(loop: StandingLoop) -> float:
+    """Largest closed-loop pole magnitude over one controller period (< 1: stable)."""
+    return float(np.max(np.abs(np.linalg.eigvals(period_map(loop)))))
+
+
+def max_stable_latency_steps(loop: StandingLoop, limit_steps: int) -> int | None:
+    """Largest link latency (base steps, ≤ ``limit_steps``) below which the loop is stable.
+
+    Scans upwards in steps of one controller period, then base step by base step inside the
+    first period found unstable. None if even no latency is unstable. A stable window beyond
+    the first unstable latency would not be reported (:func:`stability_windows` finds such).
+    """
+    def unstable(steps: int) -> bool:
+        return spectral_radius(loop.with_latency(steps)) >= 1.0
+
+    if unstable(0):
+        return None
+    n = loop.period_steps
+    steps = 0
+    while steps < limit_steps:
+        upper = min(steps + n, limit_steps)
+        if unstable(upper):
+            return next((fine - 1 for fine in range(steps + 1, upper) if unstable(fine)), upper - 1)
+        steps = upper
+    return limit_steps
+
+
+def stability_windows(loop: StandingLoop, limit_steps: int) -> list[tuple[int, int]]:
+    """Stable latency intervals ``[(first, last), ...]`` in base steps, every step checked."""
+    windows: list[tuple[int, int]] = []
+    start = None
+    for steps in range(limit_steps + 1):
+        stable = spectral_radius(loop.with_latency(steps)) < 1.0
+        if stable and start is None:
+            start = steps
+        if not stable and start is not None:
+            windows.append((start, steps - 1))
+            start = None
+    if start is not None:
+        windows.append((start, limit_steps))
+    return windows
+
+
+def standing_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str,
+                       search_factor: float = 2.0) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Prediction hook: standing stability of each design point and the boundary per period.
+
+    Parameters
+    ----------
+    grid : DataFrame
+        One row per design point: the axis columns (the controller facet among them) and
+        ``scenario`` (resolved scenario dict).
+    period_axis, latency_axis : str
+        Axis columns holding the controller period (s) and the feedback latency (s).
+    search_factor : float
+        The boundary is searched up to this many times the grid's largest latency (or period).
+
+    Returns
+    -------
+    points : DataFrame
+        ``grid``'s index; ``stable`` (bool), ``spectral_radius`` (per period) and
+        ``loop_delay_s`` (s), the delay from measurement to torque, P + L.
+    boundary : DataFrame
+        The other axis columns (``period_axis`` and the facet among them) and ``latency_axis``:
+        the largest stable latency (s, base-step resolution; NaN if unstable without latency).
+    """
+    loops = [standing_loop(s) for s in grid["scenario"]]
+    radius = [spectral_radius(loop) for loop in loops]
+    points = pd.DataFrame({
+        "stable": [r < 1.0 for r in radius],
+        "spectral_radius": radius,
+        "loop_delay_s": [loop.period_s + loop.latency_steps * loop.step_s for loop in loops],
+    }, index=grid.index)
+    largest = float(pd.to_numeric(grid[latency_axis]).max())
+    others = [c for c in grid.columns if c not in ("scenario", latency_axis)]
+    rows = []
+    for values, group in grid.groupby(others, sort=True):
+        loop = standing_loop(group["scenario"].iloc[0])
+        limit = max(1, int(round(search_factor * max(largest, loop.period_s) / loop.step_s)))
+        steps = max_stable_latency_steps(loop, limit)
+        rows.append({**dict(zip(others, values if isinstance(values, tuple) else (values,))),
+                     latency_axis: np.nan if steps is None else steps * loop.step_s})
+    return points, pd.DataFrame(rows)

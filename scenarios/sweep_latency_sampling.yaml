@@ -1,0 +1,65 @@
+# Robustness of the sit-to-stand to sampling and feedback latency: controller period x latency
+# of the feedback link (body -> controller), QP and PD controllers side by side, with the
+# linear stability prediction about quiet standing drawn over the maps.
+#   cosim sweep scenarios/sweep_latency_sampling.yaml --out results/sweeps/latency_sampling --workers 2
+#   cosim plot results/sweeps/latency_sampling
+name: latency_sampling
+description: sit-to-stand, controller period x feedback latency, QP and PD controllers
+base: sts_nominal.yaml
+set:
+  # the summary without figures, on a 100 Hz record: the metrics need no more
+  postprocess: components.sts.report:summarize
+  record.period_s: 0.01
+  # duration_s stays at the base's 4 s: the nominal rise is stood by ~2.9 s (0.5 s hold
+  # included), a delayed one later; the standing time after it is what shows a standing
+  # posture that drifts or rings (upright_at_end), and a run's wall time is mostly start-up.
+design: grid
+seed: 0
+timeout_s: 120
+axes:
+  period_s:
+    # both FMUs discretise at build time: the communication period and the FMU's own sample
+    # period always take the same value
+    key: [components.controller.period_s, components.controller.options.sample_period_s]
+    values: [0.001, 0.002, 0.005, 0.01, 0.02]
+    unit: s
+  latency_s:
+    key: links.feedback.latency_s
+    values: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+    unit: s
+group:
+  controller:
+    # the whole component is swapped: its options repeat the subject's own body model that
+    # the base scenario gives the controller (92 kg, 1.93 m); the period axes apply on top
+    key: components.controller
+    values:
+      QP: {fmu: "builtin:qp_controller", options: {mass_kg: 92.0, height_m: 1.93}}
+      PD: {fmu: "builtin:pd_controller", options: {mass_kg: 92.0, height_m: 1.93}}
+metrics:
+  stood_up: stood_up
+  rise_time_s: rise_time_s
+  peak_vertical_force_bw: peak_vertical_force_bw
+  min_cop_margin_after_seat_off_m: min_cop_margin_after_seat_off_m
+  # the PD reports no QP diagnostics: empty for it
+  qp_failures: get("qp_failures")
+  # still upright (HAT, knee, hip within 10 deg) and nearly still at the end of the run: a
+  # standing posture that tips or rings after the 0.5 s hold of stood_up is not stable
+  upright_at_end: >-
+    abs(final("body.q_knee")) < 0.1745 and abs(final("body.q_hip")) < 0.1745
+    and abs(final("body.q_ankle") + final("body.q_knee") + final("body.q_hip")) < 0.1745
+    and abs(final("body.com_vx")) < 0.05 and abs(final("body.com_vy")) < 0.05
+  # physical validity: the recorded CoP never left the foot after seat-off
+  cop_in_foot: >-
+    stood_up and min_cop_margin_after_seat_off_m != None and min_cop_margin_after_seat_off_m >= 0
+# success is the motion (stood up and still standing at the end); the CoP validity has its own
+# map (cop_in_foot): the PD's CoP leaves the foot even at nominal timing, which would hide the
+# effect of latency and sampling on its success map
+success: stood_up and upright_at_end
+map:
+  x: latency_s
+  y: period_s
+  metrics: [success, cop_in_foot, rise_time_s, peak_vertical_force_bw, min_cop_margin_after_seat_off_m, qp_failures]
+prediction:
+  function: components.sts.prediction:standing_stability
+  options: {period_axis: period_s, latency_axis: latency_s}
+  compare: success
