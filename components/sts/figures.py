@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from components.plotting import finish_axis, save
 
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -39,7 +38,7 @@ def joints(rise: Rise, path: Path, seat_off=None, stand_at=None) -> Path:
         ax.legend(loc="best", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Joint trajectories and torques (sign convention: docs/conventions.md)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def fig4_wrench(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Path:
@@ -55,12 +54,11 @@ def fig4_wrench(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Pa
         if plate is not None:
             ax.plot(rise.time, plate[keys[i]], color="k", lw=1.0, label="force plate (sampled, filtered)")
         _mark(ax, seat_off)
-        ax.set_ylabel(labels[i])
-        ax.grid(alpha=0.3)
+        finish_axis(ax, labels[i], legend=False)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Fig. 4 — measured wrench vs. the wrench computed from the motion (eq. 1)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def fig5_momentum(rise: Rise, path: Path, seat_off=None) -> Path:
@@ -69,11 +67,9 @@ def fig5_momentum(rise: Rise, path: Path, seat_off=None) -> Path:
     ax.plot(rise.time, rise.angular_momentum, color="tab:purple")
     _mark(ax, seat_off)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("H_G (kg·m²/s)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    finish_axis(ax, "H_G (kg·m²/s)")
     ax.set_title("Fig. 5 — angular momentum about the centre of mass")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def cop(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Path:
@@ -88,15 +84,8 @@ def cop(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Path:
     ax.axhspan(rise.params.heel_x_m, rise.params.toe_x_m, color="tab:green", alpha=0.12, label="base of support")
     _mark(ax, seat_off)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("x (m)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    finish_axis(ax, "x (m)")
     ax.set_title("Centre of pressure after seat-off")
-    return _save(fig, path)
+    return save(fig, path)
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from components.plotting import finish_axis, save
 
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -19,13 +18,6 @@ def _events(ax, analysis: Analysis) -> None:
     for k, rise in enumerate(analysis.rises):
         ax.axvspan(rise.onset_s, rise.standing_s, color="0.92", zorder=0, label="rise" if k == 0 else None)
         ax.axvline(rise.seat_off_s, color="k", lw=0.8, ls="--", label="seat-off" if k == 0 else None)
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
 
 
 def joints(analysis: Analysis, path: Path) -> Path:
@@ -45,7 +37,7 @@ def joints(analysis: Analysis, path: Path) -> Path:
         ax.legend(loc="best", fontsize=8, ncol=3)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Joint angles reconstructed by least squares (docs/conventions.md signs)")
-    return _save(fig, path)
+    return save(fig, path, dpi=120)
 
 
 def fig4_wrench(analysis: Analysis, path: Path) -> Path:
@@ -60,12 +52,11 @@ def fig4_wrench(analysis: Analysis, path: Path) -> Path:
         if i == 1:
             ax.axhline(analysis.weight_n, color="0.5", lw=0.8, ls=":", label="body weight")
         _events(ax, analysis)
-        ax.set_ylabel(labels[i])
-        ax.grid(alpha=0.3)
+        finish_axis(ax, labels[i], legend=False)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Fig. 4 — wrench on the subject: plate vs. computed from the reconstructed motion")
-    return _save(fig, path)
+    return save(fig, path, dpi=120)
 
 
 def fig5_momentum(analysis: Analysis, path: Path) -> Path:
@@ -75,11 +66,9 @@ def fig5_momentum(analysis: Analysis, path: Path) -> Path:
     ax.plot(t, analysis.motion.angular_momentum_com, color="tab:purple", label="H_G")
     _events(ax, analysis)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("H_G (kg·m²/s)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    finish_axis(ax, "H_G (kg·m²/s)")
     ax.set_title("Fig. 5 — angular momentum about the centre of mass")
-    return _save(fig, path)
+    return save(fig, path, dpi=120)
 
 
 def zmp(analysis: Analysis, path: Path) -> Path:
@@ -100,7 +89,7 @@ def zmp(analysis: Analysis, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, ncol=2)
     ax.set_title("ZMP from the inertial − gravity wrench, after seat-off")
-    return _save(fig, path)
+    return save(fig, path, dpi=120)
 
 
 def write_figures(analysis: Analysis, folder: Path) -> list[Path]:
