@@ -64,7 +64,7 @@ def fig4_wrench(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Pa
 def fig5_momentum(rise: Rise, path: Path, seat_off=None) -> Path:
     """The paper's Fig. 5: angular momentum about the CoM, seat-off marked."""
     fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(rise.time, rise.angular_momentum, color="tab:purple")
+    ax.plot(rise.time, rise.angular_momentum, color="tab:purple", label="H_G")
     _mark(ax, seat_off)
     ax.set_xlabel("time (s)")
     finish_axis(ax, "H_G (kg·m²/s)")
