@@ -10,7 +10,11 @@ seed: 0
 components:
   body:
     native: body
-    parameters: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45}
+    # Feet placed behind the knees before rising, as people do (knee flexed 112 deg, ankle about
+    # 23 cm behind the knee): the CoM can then be brought over the feet before seat-off with a
+    # moderate trunk lean. With the thighs flat and the shanks almost vertical (the default) the
+    # CoM is far behind the heel and the QP law keeps the subject seated.
+    parameters: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45, knee_angle_rad: 1.95}
   controller:
     fmu: builtin:qp_controller
     options: {mass_kg: 92.0, height_m: 1.93}  # the controller's own body model

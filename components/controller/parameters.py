@@ -50,7 +50,7 @@ class Parameter:
 QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("variant", "", VARIANT_DEFAULT,
               "0: default law (with the additions needed to rise), 1: paper-faithful law", 0.0, False, 1.0),
-    Parameter("momentum_amplitude", "", 0.02,
+    Parameter("momentum_amplitude", "", 0.015,
               "sigmoid amplitude of the desired rate of angular momentum at the CoM, in body weight x height", 0.0),
     Parameter("momentum_onset_s", "s", 0.2, "start of the sigmoid (time since the first sample)", 0.0),
     Parameter("momentum_duration_s", "s", 0.4, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
@@ -72,6 +72,14 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs), symmetric", 0.0, True),
     Parameter("seat_friction", "", 0.6, "hip-chair Coulomb friction coefficient", 0.0, True),
     Parameter("foot_friction", "", 0.8, "foot-ground Coulomb friction coefficient (default law)", 0.0, True),
+    Parameter("cop_margin_m", "m", 0.02,
+              "default law: the planned CoP stays this far inside the heel and the toe", 0.0, False, 0.05),
+    Parameter("seat_release_com_offset_m", "m", 0.04,
+              "default law: the CoM must be this far ahead of the heel (plus cop_margin_m) before the "
+              "seat may be unloaded completely"),
+    Parameter("seat_support_width_m", "m", 0.1,
+              "default law: CoM distance behind that release point over which the seat's minimum share "
+              "of the weight goes from 0 to 1", 0.0, True),
     Parameter("seat_release_force_n", "N", 1.0,
               "default law: the seat contact is released once the planned normal force falls below this", 0.0),
     Parameter("seat_force_weight", "", 1e-3,

@@ -50,7 +50,7 @@ from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, VAR
 from components.controller.references import minimum_jerk, sigmoid
 
 N_VARIABLES = 8
-N_ROWS = 16
+N_ROWS = 17
 #: Joint range the default law keeps (rad): no knee hyperextension, hip within its range.
 KNEE_MIN_RAD = 0.0
 HIP_MAX_RAD = 0.3
@@ -289,6 +289,11 @@ class QpLaw:
         ground = rate - gravity_wrench - seat_wrench
         fx, fy, mo = ground[0], ground[1], ground[2]
         mu_f = _param(p, "foot_friction")
+        # The planned CoP keeps ``cop_margin_m`` from the heel and the toe: the plant's CoP
+        # differs from the plan by model and sampling errors, and a CoP on the edge of the foot
+        # is the onset of a tip.
+        cop_margin = _param(p, "cop_margin_m")
+        heel_in, toe_in = params.heel_x_m + cop_margin, params.toe_x_m - cop_margin
 
         omega = ca.sqrt(params.gravity_m_s2 / com_pos[1])
         com_vel = com.jacobian(q) @ dq
@@ -304,14 +309,21 @@ class QpLaw:
         paper_contact = ca.logic_and(paper, seat_gap <= _param(p, "contact_gap_m"))
         seat_hold = ca.logic_and(default, seated)
         viability = ca.logic_and(default, ca.logic_not(seated))
+        # Seat-release condition (default law): the chair keeps carrying a share of the weight
+        # that grows with the distance of the CoM behind the release point; the feet alone can
+        # carry the body (with the CoP in the foot, not only in the plan but also in what a
+        # force plate records) only once the CoM is over the foot.
+        release_x = params.heel_x_m + cop_margin + _param(p, "seat_release_com_offset_m")
+        support = ca.fmin(ca.fmax((release_x - com_pos[0]) / _param(p, "seat_support_width_m"), 0.0), 1.0)
+        seat_floor = ca.if_else(seat_hold, support, 0.0)
 
         tau_max = ca.vertcat(_param(p, "tau_max_ankle"), _param(p, "tau_max_knee"), _param(p, "tau_max_hip"))
         rows = ca.vertcat(
             js @ ddq,                                               # 0-1 seat held still
             a - edge_inverse @ lam_contact @ js @ ddq,              # 2-3 eq. (12) in edge form
             # Foot rows in body weights x m (CoP) and body weights (friction), softened.
-            (mo - params.heel_x_m * fy) / weight + foot_slack,      # 4 CoP ahead of the heel
-            (params.toe_x_m * fy - mo) / weight + foot_slack,       # 5 CoP behind the toe
+            (mo - heel_in * fy) / weight + foot_slack,              # 4 CoP ahead of the heel
+            (toe_in * fy - mo) / weight + foot_slack,               # 5 CoP behind the toe
             (mu_f * fy - fx) / weight + foot_slack,                 # 6-7 foot friction
             (mu_f * fy + fx) / weight + foot_slack,
             tau / tau_max,                                          # 8-10 torque limits, as fractions
@@ -321,6 +333,7 @@ class QpLaw:
             ddq[1] + 2 * JOINT_LIMIT_RATE * dq[1] + JOINT_LIMIT_RATE**2 * (q[1] - KNEE_MIN_RAD) + joint_slack,
             -ddq[2] - 2 * JOINT_LIMIT_RATE * dq[2] + JOINT_LIMIT_RATE**2 * (HIP_MAX_RAD - q[2]) + joint_slack,
             ddq[2] + 2 * JOINT_LIMIT_RATE * dq[2] + JOINT_LIMIT_RATE**2 * (q[2] - HIP_MIN_RAD) + joint_slack,
+            lam[1] / weight + slack,                                # 16 seat force floor (body weights)
         )
         A = ca.jacobian(rows, z)
         offset = ca.substitute(rows, z, ca.DM.zeros(N_VARIABLES))
@@ -338,6 +351,7 @@ class QpLaw:
             (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0),
             when(viability, 0.0, inf), when(viability, 0.0, inf),
             when(default, 0.0, inf), when(default, 0.0, inf), when(default, 0.0, inf),
+            when(seat_hold, seat_floor, inf),
         ]
         lo = ca.vertcat(*[lo for lo, _ in bounds])
         hi = ca.vertcat(*[hi for _, hi in bounds])
@@ -350,7 +364,10 @@ class QpLaw:
         a_max = ca.if_else(seat_free, 10.0, 0.0)
         lbx = ca.vertcat(-qdd_max, -qdd_max, -qdd_max, 0.0, 0.0, 0.0, 0.0, 0.0)
         on = lambda flag: ca.if_else(flag, inf, 0.0)  # noqa: E731 - a slack exists only with its rows
-        ubx = ca.vertcat(qdd_max, qdd_max, qdd_max, a_max, a_max, on(viability), on(default), on(default))
+        # The first slack softens the viability rows after seat-off and the seat force floor
+        # while seated (never both at once): the floor may conflict with the torque limits.
+        ubx = ca.vertcat(qdd_max, qdd_max, qdd_max, a_max, a_max, on(ca.logic_or(viability, seat_hold)),
+                         on(default), on(default))
 
         state_in = [self._time, self._memory]
         self.problem = ca.Function(

@@ -5,17 +5,29 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.body.anthropometrics import seated_posture
 from components.controller.parameters import PARAMETER_INDEX, VARIANT_PAPER
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS
 
 from controller_closed_loop import rise_metrics, simulate
 
 OUT = {port.name: 3 + i for i, port in enumerate(DIAGNOSTIC_OUTPUTS)}
+#: Knee flexion of the rising tests (rad): feet placed behind the knees, as people do before
+#: rising (the scenarios use the same angle). With the thighs flat and the shanks nearly
+#: vertical the default law keeps the subject seated: the trunk reaches its flexion limit
+#: before the CoM is over the foot, and the law does not unload the seat before then.
+FEET_BACK_KNEE_RAD = 1.95
 
 
-def test_planned_seat_force_obeys_signorini_and_the_cone_at_every_sample(body, step, parameters, seated_q):
+@pytest.fixture(scope="module")
+def feet_back_q(body, seated_q):
+    seat_height = body.position("seat", seated_q)[1]
+    return seated_posture(body.params, seat_height_m=seat_height, knee_angle_rad=FEET_BACK_KNEE_RAD)
+
+
+def test_planned_seat_force_obeys_signorini_and_the_cone_at_every_sample(body, step, parameters, feet_back_q):
     p = parameters()
-    result = simulate(body, step, p, seated_q, duration_s=1.5)
+    result = simulate(body, step, p, feet_back_q, duration_s=1.5)
     normal = result.y[:, OUT["seat_normal_force"]]
     tangential = result.y[:, OUT["seat_tangential_force"]]
     mu = p[PARAMETER_INDEX["seat_friction"]]
@@ -29,8 +41,8 @@ def test_planned_seat_force_obeys_signorini_and_the_cone_at_every_sample(body, s
 
 
 @pytest.mark.slow
-def test_default_law_rises_like_a_human(body, step, parameters, seated_q):
-    result = simulate(body, step, parameters(), seated_q, duration_s=3.5)
+def test_default_law_rises_like_a_human(body, step, parameters, feet_back_q):
+    result = simulate(body, step, parameters(), feet_back_q, duration_s=3.5)
     m = rise_metrics(body, result)
     print(m)
     assert m["qp_failures"] == 0

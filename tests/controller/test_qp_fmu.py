@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.body.anthropometrics import seated_posture
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, build_qp_controller, qp_controller_spec
 from cosim.component import ComponentError
@@ -14,6 +15,9 @@ from cosim.fmus import default_fmu_dir
 from controller_closed_loop import plant_step
 
 SAMPLE_PERIOD_S = 1e-3
+#: Feet behind the knees (rad), as in the scenarios: from there the default law releases the
+#: seat within the 1.5 s of the comparison.
+FEET_BACK_KNEE_RAD = 1.95
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +43,8 @@ def test_fmu_ports_follow_the_contract(qp_fmu):
 
 def test_generated_c_equals_the_casadi_step_in_closed_loop(qp_fmu, body, step, seated_q):
     """1.5 s of closed loop with the FMU in charge; CasADi shadows it on the same inputs."""
+    seated_q = seated_posture(body.params, seat_height_m=body.position("seat", seated_q)[1],
+                              knee_angle_rad=FEET_BACK_KNEE_RAD)
     spec = qp_controller_spec()
     p = np.array([port.start for port in spec.parameters])
     outputs = [port.name for port in TORQUE_OUTPUTS + DIAGNOSTIC_OUTPUTS]
