@@ -1,25 +1,49 @@
-"""PD baseline: joint-space tracking of a minimum-jerk sit-to-stand path, gravity compensated.
+"""PD baseline: joint-space tracking of a planned sit-to-stand path, with inverse-dynamics feedforward.
 
-The path has two minimum-jerk segments from the posture measured at the first sample: the
-trunk flexes by ``trunk_flexion_rad`` (legs still) so that the CoM comes over the feet, then
-every joint goes to upright standing. The torque is::
+The path has two segments from the posture measured at the first sample:
 
-    τ = −r(t) G(q) + M(q) q̈_ref + gain_scale · K [q_ref − q; q̇_ref − q̇]
+1. **Flexion** (seated, ``flexion_duration_s``): only the hip moves. With the thigh resting on
+   the chair the ankle and knee cannot move (the seat point is fixed to both), so the trunk
+   flexes by ``trunk_flexion_rad`` and reaches the end of the segment still flexing, at
+   ``trunk_rate_at_seat_off_rad_s`` with acceleration ``trunk_acceleration_at_seat_off_rad_s2``:
+   the forward momentum the rise needs is built while the chair still carries the body.
+2. **Rise** (``rise_duration_s``): every joint goes from the end state of the flexion to
+   upright standing at rest. Each joint follows the quintic that matches position, velocity
+   and acceleration at both ends, plus two shape terms ``s³(1-s)³`` and ``s⁴(1-s)³``
+   (``rise_shape_*``, in rad) that leave those end conditions untouched.
 
-with K (3, 6) the LQR gain of the gravity-compensated model linearised at upright standing
-(``M₀ δq̈ = u``), computed with python-control at build time, and r(t) a minimum-jerk ramp
-from 0 to 1 over the flexion segment (the chair carries the seated body). Same port contract
-as the QP controller; limits saturate the torque.
+The shape and timing are chosen at build time by :func:`plan_rise`: a small nonlinear
+programme (scipy SLSQP, exact CasADi derivatives) on the controller's own body model that keeps
+the zero-moment point of the planned motion between heel and toe with the largest margin, from
+``zmp_lead_s`` before the planned seat-off to standing. After seat-off the feet carry every
+force, so this ZMP is the centre of pressure of a motion that the feet can produce.
+
+The torque is::
+
+    τ = D(r) [M(q) q̈_ref + N(q, q̇) − G(q)] + gain_scale · K [q_ref − q; q̇_ref − q̇]
+
+with ``D(r) = diag(r, r, 1)``, r a minimum-jerk ramp from 0 to 1 over the flexion segment:
+the ankle and knee rows carry the fraction r of the free body's inverse dynamics and the chair
+the rest, so that the seat unloads gradually and is empty at the planned seat-off; the hip row
+is complete from the start (the chair cannot hold the trunk). Seat-off is not switched: once
+r = 1 the feedforward of the rise lifts the thigh off the chair. K (3, 6) is the LQR gain of
+the gravity-compensated model linearised at upright standing (``M₀ δq̈ = u``), computed with
+python-control at build time. Same port contract as the QP controller; limits saturate the
+torque.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
 import control
 import numpy as np
+import scipy.optimize
 
+from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import TORQUE_LIMIT_PER_KG, Parameter, check_defaults, validity_code
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
@@ -27,11 +51,28 @@ from components.controller.qp_controller import controller_body
 from components.controller.references import minimum_jerk
 from cosim.fmus.spec import FmuSpec, Port
 
+JOINTS = ("ankle", "knee", "hip")
+
+#: Parameters of the path that :func:`plan_rise` chooses (the defaults below are its result
+#: for the scenario's subject, 92 kg, 1.93 m, on a 45 cm seat; a build replans for its model).
+PLAN_NAMES = ("flexion_duration_s", "rise_duration_s", "trunk_flexion_rad", "trunk_rate_at_seat_off_rad_s",
+              "trunk_acceleration_at_seat_off_rad_s2") + tuple(
+    f"rise_shape_{k}_{j}" for j in JOINTS for k in (1, 2))
+
 PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("onset_s", "s", 0.2, "start of the movement (time since the first sample)", 0.0),
-    Parameter("flexion_duration_s", "s", 0.8, "trunk flexion segment", 0.0, True),
-    Parameter("rise_duration_s", "s", 1.4, "rise segment, flexed posture to upright", 0.0, True),
-    Parameter("trunk_flexion_rad", "rad", 1.0, "extra hip flexion of the first segment", 0.0),
+    Parameter("flexion_duration_s", "s", 0.7207, "seated trunk flexion segment, ends at the planned seat-off", 0.0, True),
+    Parameter("rise_duration_s", "s", 1.6817, "rise segment, seat-off state to upright standing", 0.0, True),
+    Parameter("trunk_flexion_rad", "rad", 0.8785, "hip flexion of the flexion segment", 0.0),
+    Parameter("trunk_rate_at_seat_off_rad_s", "rad/s", 1.249, "hip flexion speed at the end of the flexion segment", 0.0),
+    Parameter("trunk_acceleration_at_seat_off_rad_s2", "rad/s2", -2.306,
+              "hip flexion acceleration at the end of the flexion segment (< 0: slowing down)"),
+    Parameter("rise_shape_1_ankle", "rad", -5.738, "amplitude of s³(1-s)³ in the ankle's rise"),
+    Parameter("rise_shape_2_ankle", "rad", 2.76, "amplitude of s⁴(1-s)³ in the ankle's rise"),
+    Parameter("rise_shape_1_knee", "rad", 4.905, "amplitude of s³(1-s)³ in the knee's rise"),
+    Parameter("rise_shape_2_knee", "rad", 2.126, "amplitude of s⁴(1-s)³ in the knee's rise"),
+    Parameter("rise_shape_1_hip", "rad", 0.3, "amplitude of s³(1-s)³ in the hip's rise"),
+    Parameter("rise_shape_2_hip", "rad", -2.928, "amplitude of s⁴(1-s)³ in the hip's rise"),
     Parameter("gain_scale", "", 1.0, "multiplies the LQR gain matrix", 0.0),
     Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs)", 0.0, True),
     Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs)", 0.0, True),
@@ -80,14 +121,71 @@ def closed_loop_poles(body: SymbolicBody, gain: np.ndarray) -> np.ndarray:
     return np.linalg.eigvals(a - b @ gain)
 
 
+def _quintic(time_s, duration_s, start, end):
+    """Quintic from ``start`` to ``end``, each ``(position, velocity, acceleration)``, over ``duration_s``.
+
+    Returns ``(position, velocity, acceleration)`` at ``time_s`` (clamped to the segment) and
+    the normalised time ``s`` in [0, 1].
+    """
+    s = ca.fmin(ca.fmax(time_s / duration_s, 0.0), 1.0)
+    (p0, v0, a0), (p1, v1, a1) = start, end
+    # Hermite basis on [0, 1]: each function carries one end condition and zeroes the others.
+    basis = [1 - 10 * s**3 + 15 * s**4 - 6 * s**5, s - 6 * s**3 + 8 * s**4 - 3 * s**5,
+             0.5 * s**2 - 1.5 * s**3 + 1.5 * s**4 - 0.5 * s**5, 10 * s**3 - 15 * s**4 + 6 * s**5,
+             -4 * s**3 + 7 * s**4 - 3 * s**5, 0.5 * s**3 - s**4 + 0.5 * s**5]
+    weights = [p0, v0 * duration_s, a0 * duration_s**2, p1, v1 * duration_s, a1 * duration_s**2]
+    pos = sum(w * f for w, f in zip(weights, basis))
+    # Derivatives in closed form: s may be an expression (clamped), not a symbol.
+    d1 = [-30 * s**2 + 60 * s**3 - 30 * s**4, 1 - 18 * s**2 + 32 * s**3 - 15 * s**4,
+          s - 4.5 * s**2 + 6 * s**3 - 2.5 * s**4, 30 * s**2 - 60 * s**3 + 30 * s**4,
+          -12 * s**2 + 28 * s**3 - 15 * s**4, 1.5 * s**2 - 4 * s**3 + 2.5 * s**4]
+    d2 = [-60 * s + 180 * s**2 - 120 * s**3, -36 * s + 96 * s**2 - 60 * s**3,
+          1 - 9 * s + 18 * s**2 - 10 * s**3, 60 * s - 180 * s**2 + 120 * s**3,
+          -24 * s + 84 * s**2 - 60 * s**3, 3 * s - 12 * s**2 + 10 * s**3]
+    vel = sum(w * f for w, f in zip(weights, d1)) / duration_s
+    acc = sum(w * f for w, f in zip(weights, d2)) / duration_s**2
+    return pos, vel, acc, s
+
+
+def _shape(s, duration_s, amplitude_1, amplitude_2):
+    """``a₁ s³(1-s)³ + a₂ s⁴(1-s)³`` and its time derivatives: zero value, slope and curvature at both ends."""
+    u = 1 - s
+    pos = amplitude_1 * s**3 * u**3 + amplitude_2 * s**4 * u**3
+    d1 = amplitude_1 * (3 * s**2 * u**3 - 3 * s**3 * u**2) + amplitude_2 * (4 * s**3 * u**3 - 3 * s**4 * u**2)
+    d2 = (amplitude_1 * (6 * s * u**3 - 18 * s**2 * u**2 + 6 * s**3 * u)
+          + amplitude_2 * (12 * s**2 * u**3 - 24 * s**3 * u**2 + 6 * s**4 * u))
+    return pos, d1 / duration_s, d2 / duration_s**2
+
+
 def reference(time_s, q_start, p):
-    """Reference (q, q̇, q̈), each (3,), of the two-segment path at ``time_s`` after start."""
-    onset, t1, t2 = p[_INDEX["onset_s"]], p[_INDEX["flexion_duration_s"]], p[_INDEX["rise_duration_s"]]
-    via = q_start + ca.vertcat(0.0, 0.0, -p[_INDEX["trunk_flexion_rad"]])
-    first = minimum_jerk(time_s - onset, q_start, via, t1)
-    second = minimum_jerk(time_s - onset - t1, via, ca.DM.zeros(3), t2)
-    in_second = time_s >= onset + t1
+    """Reference ``(q, q̇, q̈)``, each (3,) rad, rad/s, rad/s², ``time_s`` after the first sample.
+
+    ``q_start`` (3,) rad is the posture at the first sample, ``p`` the parameter vector of
+    :data:`PD_PARAMETERS`. At rest at ``q_start`` before ``onset_s``, at rest upright after the
+    rise.
+    """
+    par = {name: p[i] for name, i in _INDEX.items()}
+    t1, t2 = par["flexion_duration_s"], par["rise_duration_s"]
+    tau = time_s - par["onset_s"]
+    hip_end = (q_start[2] - par["trunk_flexion_rad"], -par["trunk_rate_at_seat_off_rad_s"],
+               -par["trunk_acceleration_at_seat_off_rad_s2"])
+    hip, dhip, ddhip, _ = _quintic(tau, t1, (q_start[2], 0.0, 0.0), hip_end)
+    first = (ca.vertcat(q_start[0], q_start[1], hip), ca.vertcat(0.0, 0.0, dhip), ca.vertcat(0.0, 0.0, ddhip))
+    rise = []
+    for j, joint in enumerate(JOINTS):
+        start = hip_end if joint == "hip" else (q_start[j], 0.0, 0.0)
+        pos, vel, acc, s = _quintic(tau - t1, t2, start, (0.0, 0.0, 0.0))
+        shape = _shape(s, t2, par[f"rise_shape_1_{joint}"], par[f"rise_shape_2_{joint}"])
+        rise.append((pos + shape[0], vel + shape[1], acc + shape[2]))
+    second = tuple(ca.vertcat(*(r[k] for r in rise)) for k in range(3))
+    in_second = tau >= t1
     return tuple(ca.if_else(in_second, b, a) for a, b in zip(first, second))
+
+
+def chair_share(time_s, p):
+    """r(t) in [0, 1]: fraction of the ankle and knee inverse dynamics the joints carry (the chair the rest)."""
+    ramp, _, _ = minimum_jerk(time_s - p[_INDEX["onset_s"]], 0.0, 1.0, p[_INDEX["flexion_duration_s"]])
+    return ramp
 
 
 def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
@@ -102,10 +200,11 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     q_start = ca.if_else(first, q, x[2:5])
     q_ref, dq_ref, ddq_ref = reference(t - start, q_start, p)
     feedback = p[_INDEX["gain_scale"]] * (ca.DM(gain) @ ca.vertcat(q_ref - q, dq_ref - dq))
-    # Gravity compensation fades in over the flexion segment: seated at rest the chair, not
-    # the joints, carries the body (full compensation at t = 0 would lift it off at once).
-    ramp, _, _ = minimum_jerk(t - start - p[_INDEX["onset_s"]], 0.0, 1.0, p[_INDEX["flexion_duration_s"]])
-    command = -ramp * body.G(q) + body.M(q) @ ddq_ref + feedback
+    # Seated at rest the chair, not the ankle and knee, carries the body (the full inverse
+    # dynamics of the free body at t = 0 would lift it off at once); the hip row is complete.
+    r = chair_share(t - start, p)
+    inverse_dynamics = body.M(q) @ ddq_ref + body.N(q, dq) - body.G(q)
+    command = ca.vertcat(r, r, 1.0) * inverse_dynamics + feedback
     limit = ca.vertcat(p[_INDEX["tau_max_ankle"]], p[_INDEX["tau_max_knee"]], p[_INDEX["tau_max_hip"]])
     tau = ca.fmin(ca.fmax(command, -limit), limit)
     code = validity_code(p, PD_PARAMETERS)
@@ -116,18 +215,220 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     return ca.Function("pd_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 
 
+# ---------------------------------------------------------------------------------- planning
+
+
+def _motion_quantities(body: SymbolicBody, q, dq, ddq):
+    """Symbolic quantities of a planned motion at one instant (free body: no seat force).
+
+    Returns ``(zmp_x m, fx/W, fy/W, τ (3,) N·m, seat point height m, seat point vertical
+    velocity m/s, absolute HAT angle rad)``, forces on the subject from the ground and the
+    chair together (the inertial − gravity wrench, which does not depend on how they share it).
+    """
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    rate = body.momentum_at_origin.jacobian(q) @ ddq + body.momentum_at_origin.drift(q, dq)
+    com = body.points["com"].value(q)
+    wrench = rate - ca.vertcat(0.0, -weight, -weight * com[0])
+    tau = body.M(q) @ ddq + body.N(q, dq) - body.G(q)
+    seat_velocity = body.points["seat"].jacobian(q) @ dq
+    return (wrench[2] / wrench[1], wrench[0] / weight, wrench[1] / weight, tau,
+            body.points["seat"].value(q)[1], seat_velocity[1], q[0] + q[1] + q[2])
+
+
+def planned_motion(body: SymbolicBody, q_start, parameters: dict[str, float] | None = None,
+                   sample_period_s: float = 1e-3) -> dict[str, np.ndarray]:
+    """The planned motion on ``body`` from ``q_start`` (3,) rad, sampled from 0 to the end of the rise.
+
+    The samples are evenly spaced, at most ``sample_period_s`` apart, the last one at the end.
+
+    Returns
+    -------
+    dict
+        ``time`` (n,) s since the first sample, ``q``, ``dq``, ``ddq`` (n, 3), ``zmp_x`` (n,) m,
+        ``force_bw`` (n, 2) contact force on the subject in body weights, ``tau`` (n, 3) N·m
+        of the free body, ``seat_y`` (n,) m, ``seat_off_s`` the planned seat-off time.
+    """
+    p = _parameter_vector(parameters)
+    t = ca.SX.sym("t")
+    q, dq, ddq = reference(t, ca.DM(np.asarray(q_start, float)), ca.DM(p))
+    zmp, fx, fy, tau, seat_y, _, _ = _motion_quantities(body, q, dq, ddq)
+    f = ca.Function("planned", [t], [q, dq, ddq, zmp, fx, fy, tau, seat_y])
+    end = p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]] + p[_INDEX["rise_duration_s"]]
+    time = np.linspace(0.0, end, int(np.ceil(end / sample_period_s)) + 1)
+    out = [np.array(v) for v in f.map(time.size)(time[None, :])]
+    return dict(time=time, q=out[0].T, dq=out[1].T, ddq=out[2].T, zmp_x=out[3].ravel(),
+                force_bw=np.column_stack([out[4].ravel(), out[5].ravel()]), tau=out[6].T, seat_y=out[7].ravel(),
+                seat_off_s=float(p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]]))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Result of :func:`plan_rise`.
+
+    Attributes
+    ----------
+    parameters : dict of str to float
+        Values of :data:`PLAN_NAMES`.
+    zmp_margin_m : float
+        Smallest distance of the planned ZMP to the heel or the toe over the checked window, m.
+    converged : bool
+        The solver's success flag.
+    """
+
+    parameters: dict[str, float]
+    zmp_margin_m: float
+    converged: bool
+
+
+def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: float = 0.15,
+              max_trunk_flexion_rad: float = 1.2, min_seat_off_fraction: float = 0.3,
+              max_vertical_force_bw: float = 1.5, torque_fraction: float = 0.8, seat_friction: float = 0.6,
+              initial: dict[str, float] | None = None) -> Plan:
+    """Choose the path (:data:`PLAN_NAMES`) that keeps the planned ZMP inside the foot.
+
+    Maximises the smallest distance of the ZMP of the planned motion to heel and toe, from
+    ``zmp_lead_s`` before the planned seat-off until standing (a small effort term picks among
+    equally good paths), under:
+
+    * the rise lifts the seat point (its vertical velocity ≥ 0) and the feet push (vertical
+      force ≥ 0.3 body weight, at most ``max_vertical_force_bw``, inside a friction cone of
+      ``seat_friction``, the lower of the seat and foot coefficients);
+    * the torques of the free body after seat-off, and the hip's before, stay within
+      ``torque_fraction`` of the default limits;
+    * no knee hyper-extension, hip extension ≤ 0.3 rad, the HAT leans forward by at most
+      ``max_trunk_flexion_rad`` (absolute);
+    * seat-off at least ``min_seat_off_fraction`` of the movement (flexion plus rise).
+
+    Parameters
+    ----------
+    body : SymbolicBody
+    q_start : (3,) rad
+        Seated posture the path starts from.
+    onset_s : float
+        Rest before the movement, s.
+    zmp_lead_s : float
+        The ZMP is kept in the foot from this long before the planned seat-off, s: the chair
+        is then nearly unloaded, and a force plate under chair and feet (which reads this ZMP,
+        through a low-pass filter of about 0.12 s delay) shows a centre of pressure inside
+        the foot from seat-off on.
+    initial : dict, optional
+        Starting point (default: the table's defaults).
+    """
+    q_start = np.asarray(q_start, float)
+    names = PLAN_NAMES
+    heel, toe = body.params.heel_x_m, body.params.toe_x_m
+    limits = np.array([TORQUE_LIMIT_PER_KG[f"tau_max_{j}"] for j in JOINTS]) * body.total_mass_kg * torque_fraction
+
+    # One instant of the plan as an SX function of the normalised time s of a segment and of
+    # the plan; the grids are mapped over it in an MX graph (cheap to build and differentiate).
+    s = ca.SX.sym("s")
+    zs = ca.SX.sym("z", len(names))
+    values = {p.name: ca.SX(p.default) for p in PD_PARAMETERS}
+    values.update({name: zs[i] for i, name in enumerate(names)})
+    values["onset_s"] = ca.SX(onset_s)
+    p = ca.vertcat(*(values[p.name] for p in PD_PARAMETERS))
+    t1, t2 = values["flexion_duration_s"], values["rise_duration_s"]
+
+    def sampled(time_of_s, n):
+        q, dq, ddq = reference(time_of_s, ca.DM(q_start), p)
+        # Rows: zmp, fx, fy, tau (3), seat_y, seat_vy, hat, q (3).
+        quantities = ca.vertcat(*(ca.vec(v) for v in _motion_quantities(body, q, dq, ddq)), q)
+        f = ca.Function("quantities", [s, zs], [quantities], {"cse": True})
+        return lambda zm: f.map(n)(np.linspace(0.0, 1.0, n)[None, :], zm)
+
+    z = ca.MX.sym("z", len(names) + 1)  # plan parameters and the margin
+    plan, margin = z[:-1], z[-1]
+    flexion = sampled(onset_s + s * t1, 30)(plan)
+    lead = sampled(onset_s + t1 - zmp_lead_s * (1 - s), 16)(plan)
+    n_rise = 80
+    rise = sampled(onset_s + t1 + s * t2, n_rise)(plan)
+    rows = []
+    for part in (lead, rise):
+        rows += [part[0, :] - heel - margin, toe - part[0, :] - margin]
+    rows += [rise[2, :] - 0.3, max_vertical_force_bw - rise[2, :], seat_friction * rise[2, :] - ca.fabs(rise[1, :])]
+    rows += [limits[j] - ca.fabs(rise[3 + j, :]) for j in range(3)]
+    rows += [limits[2] - ca.fabs(flexion[5, :])]
+    rows += [rise[7, :], rise[6, 1:] - rise[6, 0]]  # the seat point goes up only
+    rows += [part[8, :] + max_trunk_flexion_rad for part in (flexion, rise)]
+    rows += [rise[10, :], 0.3 - rise[11, :]]  # q_knee >= 0, q_hip <= 0.3 rad
+    t1m, t2m = plan[names.index("flexion_duration_s")], plan[names.index("rise_duration_s")]
+    rows += [t1m - min_seat_off_fraction * (t1m + t2m)]
+    constraints = ca.vertcat(*(ca.vec(r) for r in rows))
+    effort = ca.sumsqr(rise[3:6, :] / limits[:, None]) / n_rise * t2m
+    shapes = plan[names.index("rise_shape_1_ankle"):]
+    cost = -margin + 1e-3 * effort + 1e-5 * ca.sumsqr(shapes)
+    cost_f = ca.Function("cost", [z], [cost])
+    grad_f = ca.Function("cost_gradient", [z], [ca.gradient(cost, z)])
+    cons_f = ca.Function("constraints", [z], [constraints])
+    jac_f = ca.Function("constraints_jacobian", [z], [ca.jacobian(constraints, z)])
+
+    bounds = dict(flexion_duration_s=(0.3, 1.0), rise_duration_s=(0.9, 2.0), trunk_flexion_rad=(0.1, 1.4),
+                  trunk_rate_at_seat_off_rad_s=(0.0, 4.0), trunk_acceleration_at_seat_off_rad_s2=(-20.0, 20.0))
+    start = {p.name: p.default for p in PD_PARAMETERS}
+    start.update(initial or {})
+    z0 = np.array([start[name] for name in names] + [0.0])
+    result = scipy.optimize.minimize(
+        lambda v: float(cost_f(v)), z0, jac=lambda v: np.array(grad_f(v)).ravel(), method="SLSQP",
+        bounds=[bounds.get(name, (-20.0, 20.0)) for name in names] + [(-0.5, 0.2)],
+        constraints=[dict(type="ineq", fun=lambda v: np.array(cons_f(v)).ravel(),
+                          jac=lambda v: np.array(jac_f(v)))],
+        options=dict(maxiter=300, ftol=1e-9))
+    feasible = float(np.array(cons_f(result.x)).min()) > -1e-6
+    return Plan({name: float(v) for name, v in zip(names, result.x)}, float(result.x[-1]),
+                bool(result.success and feasible))
+
+
+@lru_cache(maxsize=8)
+def _nominal_plan(params, seat_height_m: float, trunk_angle_rad: float, onset_s: float) -> Plan:
+    """:func:`plan_rise` from the seated posture of ``params`` (a sweep builds one model many times)."""
+    return plan_rise(SymbolicBody(params), seated_posture(params, seat_height_m, trunk_angle_rad), onset_s=onset_s)
+
+
+def _parameter_vector(values: dict[str, float] | None = None) -> np.ndarray:
+    """The parameter vector ``p`` (n,) of :data:`PD_PARAMETERS`: table defaults and ``values``."""
+    merged = {p.name: p.default for p in PD_PARAMETERS}
+    merged.update(values or {})
+    return np.array([merged[p.name] for p in PD_PARAMETERS], float)
+
+
 def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva", body=None,
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
                        position_tolerance_rad: float = 0.05, velocity_tolerance_rad_s: float = 3.0,
-                       torque_budget_nm: float = 60.0, model_name: str = "pd_controller") -> FmuSpec:
-    """The :class:`FmuSpec` of the PD baseline (LQR weights are build-time options)."""
+                       torque_budget_nm: float = 60.0, seat_height_m: float = 0.45, trunk_angle_rad: float = -0.1,
+                       plan: bool = True, model_name: str = "pd_controller") -> FmuSpec:
+    """The :class:`FmuSpec` of the PD baseline.
+
+    Parameters
+    ----------
+    mass_kg, height_m, table, body :
+        Subject of the internal model (``body`` a ``BodyParameters`` overrides the others).
+    parameters : dict, optional
+        Defaults of the tunable parameters; they win over the plan.
+    position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm : float
+        Bryson weights of the LQR gain, rad, rad/s, N·m.
+    seat_height_m, trunk_angle_rad : float
+        Nominal seated start (seat surface height, m; absolute HAT angle, rad) the path is
+        planned from; at run time the path starts from the posture at the first sample.
+    plan : bool
+        Run :func:`plan_rise` for this model (else the table's path defaults).
+    """
     model = controller_body(mass_kg, height_m, table, body)
     gain = lqr_gain(model, position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm)
     defaults = {name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()}
+    margin = None
+    if plan:
+        onset = (parameters or {}).get("onset_s", PD_PARAMETERS[_INDEX["onset_s"]].default)
+        result = _nominal_plan(model.params, seat_height_m, trunk_angle_rad, onset)
+        if not result.converged:
+            raise RuntimeError(f"no path keeps the planned ZMP of this model inside its foot "
+                               f"(margin {result.zmp_margin_m:.3f} m)")
+        defaults.update(result.parameters)
+        margin = result.zmp_margin_m
     defaults.update(parameters or {})
     check_defaults(defaults, PD_PARAMETERS)
     ports = tuple(r.port(defaults.get(r.name)) for r in PD_PARAMETERS)
     poles = closed_loop_poles(model, gain)
+    planned = f", planned ZMP margin {margin:.3f} m" if margin is not None else ""
     return FmuSpec(
         model_name=model_name,
         step=make_step(model, gain),
@@ -137,7 +438,7 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         states=STATES,
         sample_period_s=sample_period_s,
         description=(f"PD sit-to-stand baseline, LQR gains at standing (slowest pole "
-                     f"{np.abs(poles.real).min():.1f} 1/s), internal model {model.params.mass_kg:g} kg"),
+                     f"{np.abs(poles.real).min():.1f} 1/s), internal model {model.params.mass_kg:g} kg{planned}"),
     )
 
 

@@ -1,4 +1,5 @@
-"""The PD baseline: LQR gains at standing, same ports as the QP controller, C equals CasADi."""
+"""The PD baseline: LQR gains at standing, a planned path whose ZMP stays in the foot, same ports
+as the QP controller, C equals CasADi."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ import pytest
 import scipy.linalg
 
 from components.controller.pd_controller import (
-    PD_PARAMETERS, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step, pd_controller_spec)
+    PD_PARAMETERS, PLAN_NAMES, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step, pd_controller_spec,
+    plan_rise, planned_motion)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from cosim.component import ComponentError
 from cosim.components import FmuComponent
@@ -21,6 +23,53 @@ SAMPLE_PERIOD_S = 1e-3
 @pytest.fixture(scope="module")
 def pd_fmu():
     return build_pd_controller(default_fmu_dir())
+
+
+@pytest.fixture(scope="module")
+def plan(body, seated_q):
+    return plan_rise(body, seated_q)
+
+
+def test_planned_zmp_stays_inside_the_foot_after_seat_off(body, seated_q, plan):
+    """The ground wrench of the planned motion, from SymbolicBody's Newton–Euler balance with
+    no seat force, has its CoP between heel and toe from the planned seat-off to standing."""
+    assert plan.converged and plan.zmp_margin_m > 0.01
+    motion = planned_motion(body, seated_q, plan.parameters)
+    after = motion["time"] >= motion["seat_off_s"]
+    wrench = np.array([body.ground_wrench(q, dq, ddq) for q, dq, ddq in
+                       zip(motion["q"][after], motion["dq"][after], motion["ddq"][after])])
+    assert wrench[:, 1].min() > 0.2 * body.total_mass_kg * body.params.gravity_m_s2
+    cop = wrench[:, 2] / wrench[:, 1]
+    assert cop.min() > body.heel[0] + 0.01 and cop.max() < body.toe[0] - 0.01
+    np.testing.assert_allclose(cop, motion["zmp_x"][after], atol=1e-9)
+    # The thigh leaves the chair upwards and the path ends upright at rest.
+    seat_y = motion["seat_y"][after]
+    assert np.all(np.diff(seat_y) >= -1e-9) and seat_y[-1] - seat_y[0] > 0.3
+    np.testing.assert_allclose(motion["q"][-1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(motion["dq"][-1], 0.0, atol=1e-9)
+    # Before seat-off only the hip moves: the seat point is fixed to the ankle and the knee.
+    np.testing.assert_allclose(motion["q"][~after, :2] - seated_q[:2], 0.0, atol=1e-12)
+
+
+def test_planned_path_is_twice_differentiable_across_seat_off(body, seated_q, plan):
+    """Position, velocity and acceleration are continuous where the flexion meets the rise (the
+    feedforward torque has no jump at the planned seat-off), and consistent with each other."""
+    motion = planned_motion(body, seated_q, plan.parameters, sample_period_s=1e-4)
+    k = int(np.searchsorted(motion["time"], motion["seat_off_s"]))
+    for key, tolerance in (("q", 1e-3), ("dq", 2e-3), ("ddq", 5e-2)):
+        jump = np.abs(motion[key][k + 1] - motion[key][k - 1])
+        assert jump.max() < tolerance, key
+    t = motion["time"]
+    np.testing.assert_allclose(np.gradient(motion["q"], t, axis=0)[1:-1], motion["dq"][1:-1], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(motion["dq"], t, axis=0)[1:-1], motion["ddq"][1:-1], atol=5e-2)
+
+
+def test_spec_defaults_are_the_plan_of_its_model(body, seated_q, plan):
+    spec = pd_controller_spec(seat_height_m=0.40, trunk_angle_rad=0.0)  # the seated_q fixture
+    starts = {port.name: port.start for port in spec.parameters}
+    for name in PLAN_NAMES:
+        assert starts[name] == pytest.approx(plan.parameters[name], rel=1e-3, abs=1e-3), name
+    assert "planned ZMP margin" in spec.description
 
 
 def test_lqr_gain_stabilises_standing_in_continuous_and_sampled_time(body):

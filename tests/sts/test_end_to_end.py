@@ -40,8 +40,6 @@ def test_pd_baseline_stands_the_subject_up_with_an_unscripted_seat_off(pd_rise):
         assert (pd_rise.folder / figure).stat().st_size > 0
 
 
-@pytest.mark.xfail(strict=True, reason="the PD baseline tracks joint trajectories only: with welded feet nothing "
-                   "keeps its CoP in the foot after seat-off (measured: 0.19 m behind the heel)")
 def test_pd_baseline_keeps_the_cop_inside_the_foot(pd_rise):
     assert pd_rise.summary["min_cop_margin_after_seat_off_m"]["value"] >= 0.0
 
