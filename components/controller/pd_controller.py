@@ -74,6 +74,9 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("rise_shape_1_hip", "rad", 0.3, "amplitude of s³(1-s)³ in the hip's rise"),
     Parameter("rise_shape_2_hip", "rad", -2.928, "amplitude of s⁴(1-s)³ in the hip's rise"),
     Parameter("gain_scale", "", 1.0, "multiplies the LQR gain matrix", 0.0),
+    Parameter("cop_limiter", "", 1.0, "1: after the planned seat-off the ankle torque keeps the model's CoP in the foot; 0: off",
+              0.0, False, 1.0),
+    Parameter("cop_margin_m", "m", 0.005, "distance from heel and toe the CoP limiter keeps", 0.0, False, 0.1),
     Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs)", 0.0, True),
     Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs)", 0.0, True),
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
@@ -93,6 +96,8 @@ DIAGNOSTIC_OUTPUTS = (
     Port("q_ref_hip", "rad", 0.0, "reference posture"),
     Port("tracking_error", "rad", 0.0, "norm of q_ref - q"),
     Port("torque_saturated", "", 0.0, "1 if a torque limit clipped the command"),
+    Port("cop_x_predicted", "m", 0.0, "CoP of the model's ground wrench for the command, no seat force (0 before the planned seat-off)"),
+    Port("cop_limited", "", 0.0, "1 if the CoP limiter changed the ankle torque"),
     Port("invalid_parameter_index", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
     Port("parameter_error", "", 0.0, "0 if valid, else NaN: the FMU then refuses initialisation"),
 )
@@ -188,6 +193,45 @@ def chair_share(time_s, p):
     return ramp
 
 
+def cop_limited_ankle_torque(body: SymbolicBody, q, dq, tau, margin_m):
+    """Ankle torque closest to ``tau[0]`` whose ground CoP stays ``margin_m`` inside the foot.
+
+    With the feet on the ground only (after seat-off) the model's accelerations for torques
+    τ are ``q̈ = M⁻¹(G + τ − N)`` and its ground wrench follows from the momentum balance; both
+    are affine in the ankle torque. The two conditions ``M_O − (x_heel + margin) F_y ≥ 0`` and
+    ``(x_toe − margin) F_y − M_O ≥ 0`` give an interval of ankle torques; the ankle torque is
+    clamped into it (to its middle if the interval is empty). Knee and hip torques are kept:
+    the limiter only moves the CoP, as a person's ankle strategy does.
+
+    Returns
+    -------
+    (tau_ankle N·m, cop_x m)
+        The limited ankle torque and the CoP of the unlimited command (0 when unloaded).
+    """
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    mass_matrix = body.M(q)
+    momentum = body.momentum_at_origin.jacobian(q)
+    com = body.points["com"].value(q)
+
+    def wrench(torque):
+        ddq = ca.solve(mass_matrix, body.G(q) + torque - body.N(q, dq))
+        return momentum @ ddq + body.momentum_at_origin.drift(q, dq) - ca.vertcat(0.0, -weight, -weight * com[0])
+
+    w0 = wrench(tau)
+    slope = momentum @ ca.solve(mass_matrix, ca.DM([1.0, 0.0, 0.0]))  # d wrench / d tau_ankle
+    low, high = -1e9, 1e9  # N·m: no bound
+    for x_edge, sign in ((body.params.heel_x_m + margin_m, 1.0), (body.params.toe_x_m - margin_m, -1.0)):
+        value = sign * (w0[2] - x_edge * w0[1])
+        rate = sign * (slope[2] - x_edge * slope[1])
+        bound = -value / ca.if_else(ca.fabs(rate) > 1e-12, rate, 1e-12)
+        low = ca.if_else(rate > 0, ca.fmax(low, bound), low)
+        high = ca.if_else(rate < 0, ca.fmin(high, bound), high)
+    delta = ca.if_else(low <= high, ca.fmin(ca.fmax(0.0, low), high), 0.5 * (low + high))
+    loaded = w0[1] > 0.05 * weight
+    cop_x = ca.if_else(loaded, w0[2] / ca.if_else(loaded, w0[1], 1.0), 0.0)
+    return tau[0] + ca.if_else(loaded, delta, 0.0), cop_x
+
+
 def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     """``(x, u, p, t) -> (x_next, y)`` of the PD baseline; ``gain`` (3, 6) from :func:`lqr_gain`."""
     x = ca.MX.sym("x", len(STATES))
@@ -205,13 +249,19 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     r = chair_share(t - start, p)
     inverse_dynamics = body.M(q) @ ddq_ref + body.N(q, dq) - body.G(q)
     command = ca.vertcat(r, r, 1.0) * inverse_dynamics + feedback
+    after_seat_off = t - start >= p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]]
+    limited, cop_x = cop_limited_ankle_torque(body, q, dq, command, p[_INDEX["cop_margin_m"]])
+    use_limiter = ca.logic_and(after_seat_off, p[_INDEX["cop_limiter"]] > 0.5)
+    changed = ca.logic_and(use_limiter, ca.fabs(limited - command[0]) > 1e-9)
+    command = ca.vertcat(ca.if_else(use_limiter, limited, command[0]), command[1], command[2])
     limit = ca.vertcat(p[_INDEX["tau_max_ankle"]], p[_INDEX["tau_max_knee"]], p[_INDEX["tau_max_hip"]])
     tau = ca.fmin(ca.fmax(command, -limit), limit)
     code = validity_code(p, PD_PARAMETERS)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), tau)
     saturated = ca.if_else(ca.mmax(ca.fabs(command) - limit) > 0, 1, 0)
     x_next = ca.vertcat(1.0, start, q_start)
-    y = ca.vertcat(tau, q_ref, ca.norm_2(q_ref - q), saturated, code, ca.if_else(code > 0, float("nan"), 0.0))
+    y = ca.vertcat(tau, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
+                   ca.if_else(changed, 1, 0), code, ca.if_else(code > 0, float("nan"), 0.0))
     return ca.Function("pd_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 
 

@@ -124,3 +124,33 @@ def test_pd_baseline_rises_on_the_symbolic_body(body, seated_q):
                       x0=np.zeros(len(STATES)))
     metrics = rise_metrics(body, result)
     assert np.isfinite(metrics["rise_time_s"]) and abs(metrics["final_head_error_m"]) < 0.01
+
+
+def test_cop_limiter_keeps_the_model_cop_in_the_foot_after_seat_off(body, seated_q, plan):
+    """Off the planned path (perturbed states), the ankle torque the step outputs gives, through the
+    model's own forward dynamics and Newton–Euler balance, a CoP within the limiter's margin;
+    without the limiter some of those CoPs leave the foot."""
+    step = make_step(body, lqr_gain(body))
+    values = {p.name: p.default for p in PD_PARAMETERS} | plan.parameters
+    margin = values["cop_margin_m"]
+    motion = planned_motion(body, seated_q, plan.parameters)
+    x = np.concatenate([[1.0, 0.0], seated_q])
+    rng = np.random.default_rng(7)
+    outside = {0.0: 0, 1.0: 0}
+    checked = 0
+    for k in rng.choice(np.nonzero(motion["time"] > motion["seat_off_s"] + 0.01)[0], 60):
+        state = np.concatenate([motion["q"][k], motion["dq"][k]]) + rng.normal(0, [0.03] * 3 + [0.3] * 3)
+        for limiter in (0.0, 1.0):
+            p = [values[r.name] if r.name != "cop_limiter" else limiter for r in PD_PARAMETERS]
+            y = np.array(step(x, state, p, motion["time"][k])[1]).ravel()
+            tau = y[:3]
+            if np.any(np.abs(tau) >= np.array([values["tau_max_ankle"], values["tau_max_knee"], values["tau_max_hip"]])):
+                continue  # a saturated torque is not the limiter's
+            wrench = body.ground_wrench(state[:3], state[3:], body.forward_dynamics(state[:3], state[3:], tau))
+            cop = wrench[2] / wrench[1]
+            out = cop < body.heel[0] + margin - 1e-6 or cop > body.toe[0] - margin + 1e-6
+            outside[limiter] += out
+            checked += limiter == 1.0
+    assert checked > 30
+    assert outside[1.0] == 0
+    assert outside[0.0] > 0
