@@ -75,11 +75,8 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("cop_margin_m", "m", 0.02,
               "default law: the planned CoP stays this far inside the heel and the toe", 0.0, False, 0.05),
     Parameter("seat_release_com_offset_m", "m", 0.04,
-              "default law: the CoM must be this far ahead of the heel (plus cop_margin_m) before the "
-              "seat may be unloaded completely"),
-    Parameter("seat_support_width_m", "m", 0.1,
-              "default law: CoM distance behind that release point over which the seat's minimum share "
-              "of the weight goes from 0 to 1", 0.0, True),
+              "default law: release point of the seat, ahead of the heel plus cop_margin_m: the seat "
+              "carries at least the share of the weight the feet could not carry with their CoP there"),
     Parameter("seat_release_force_n", "N", 1.0,
               "default law: the seat contact is released once the planned normal force falls below this", 0.0),
     Parameter("seat_force_weight", "", 1e-3,

@@ -309,12 +309,16 @@ class QpLaw:
         paper_contact = ca.logic_and(paper, seat_gap <= _param(p, "contact_gap_m"))
         seat_hold = ca.logic_and(default, seated)
         viability = ca.logic_and(default, ca.logic_not(seated))
-        # Seat-release condition (default law): the chair keeps carrying a share of the weight
-        # that grows with the distance of the CoM behind the release point; the feet alone can
-        # carry the body (with the CoP in the foot, not only in the plan but also in what a
-        # force plate records) only once the CoM is over the foot.
+        # Seat-release condition (default law): the seat carries at least the share of the
+        # weight that the feet could not carry with their CoP at the release point x_r (statics
+        # of the moments about x_r: λₙ ≥ m g (x_r − x_com) / (x_r − x_seat)). The share falls
+        # to zero as the CoM comes over x_r; only then can the seat be unloaded, and the feet
+        # take the whole body with its CoP (and the whole-body CoP a force plate records,
+        # chair included) in the foot. Without it the seat is released with the CoM behind
+        # the heel and the CoP must follow it out of the foot.
         release_x = params.heel_x_m + cop_margin + _param(p, "seat_release_com_offset_m")
-        support = ca.fmin(ca.fmax((release_x - com_pos[0]) / _param(p, "seat_support_width_m"), 0.0), 1.0)
+        lever = ca.fmax(release_x - seat_pos[0], 1e-3)
+        support = ca.fmin(ca.fmax((release_x - com_pos[0]) / lever, 0.0), 1.0)
         seat_floor = ca.if_else(seat_hold, support, 0.0)
 
         tau_max = ca.vertcat(_param(p, "tau_max_ankle"), _param(p, "tau_max_knee"), _param(p, "tau_max_hip"))
@@ -374,7 +378,14 @@ class QpLaw:
             "qp_problem", [q, dq, *state_in, p], [H, g, A, lba, uba, lbx, ubx],
             ["q", "dq", "time_s", "memory", "p"],
             ["H", "g", "A", "lba", "uba", "lbx", "ubx"])
-        self.torques = ca.Function("qp_torques", [q, dq, z, p], [tau, lam], ["q", "dq", "z", "p"], ["tau", "seat_force"])
+        # Output: the edge coefficients projected on a ≥ 0. At an active bound the solver may
+        # return −1e-9 (within its tolerance), which would be a seat force ~1e-6 N outside the
+        # cone; the projection makes the output force exactly Signorini and Coulomb, and the
+        # torques stay the inverse dynamics of the plan with that force.
+        z_out = ca.vertcat(ddq, ca.fmax(a, 0.0), z[5:])
+        tau_out, lam_out = ca.substitute([tau, lam], [z], [z_out])
+        self.torques = ca.Function("qp_torques", [q, dq, z, p], [tau_out, lam_out], ["q", "dq", "z", "p"],
+                                   ["tau", "seat_force"])
         head_y = b.points["head"].value(q)[1]
         self.diagnostics = ca.Function(
             "qp_diagnostics", [q, dq, z, *state_in, p],

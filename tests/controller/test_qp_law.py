@@ -90,7 +90,36 @@ def quadprog_solution(problem):
     b_eq = np.concatenate([lba[eq], lbx[fixed]])
     lb = np.where(fixed, -np.inf, lbx)
     ub = np.where(fixed, np.inf, ubx)
-    return qpsolvers.solve_qp(0.5 * (H + H.T), g, G, h, A_eq, b_eq, lb, ub, solver="quadprog")
+    H = 0.5 * (H + H.T)
+    x = qpsolvers.solve_qp(H, g, G, h, A_eq, b_eq, lb, ub, solver="quadprog")
+    if x is None:
+        return None
+    return _refined_on_active_set(H, g, np.vstack([G, np.eye(len(g)), -np.eye(len(g))]),
+                                  np.concatenate([h, ub, -lb]), A_eq, b_eq, x)
+
+
+def _refined_on_active_set(H, g, G, h, A_eq, b_eq, x):
+    """One KKT solve on the active set quadprog found (its own, not the other solver's).
+
+    quadprog's dual method loses about three digits when the seat force floor is active next
+    to the exactly penalised slacks (linear penalties 1e5 against curvatures ~1e-2); solving
+    the equality-constrained QP of its active set restores the accuracy the comparison needs.
+    The refined point is kept only if it is still feasible and no worse.
+    """
+    finite = np.isfinite(h)
+    G, h = G[finite], h[finite]
+    active = np.abs(G @ x - h) <= 1e-7 * (1.0 + np.abs(h))
+    C = np.vstack([A_eq, G[active]])
+    d = np.concatenate([b_eq, h[active]])
+    n = len(g)
+    kkt = np.block([[H, C.T], [C, np.zeros((len(d), len(d)))]])
+    refined = np.linalg.lstsq(kkt, np.concatenate([-g, d]), rcond=None)[0][:n]
+    feasible = np.all(G @ refined <= h + 1e-9 * (1.0 + np.abs(h))) and np.allclose(A_eq @ refined, b_eq, atol=1e-9)
+
+    def cost(z):
+        return 0.5 * z @ H @ z + g @ z
+
+    return refined if feasible and cost(refined) <= cost(x) else x
 
 
 def test_daqp_agrees_with_quadprog_on_random_feasible_states(body, law, parameters):
