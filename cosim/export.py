@@ -40,14 +40,17 @@ def export_osp(system: System, out_dir: Path) -> Path:
         if spec.saturation is not None:
             raise ScenarioError(source, f"links.{link.name}.saturation", "link impairments cannot be exported")
 
-    # libcosim initialises every FMU with its inputs at their start values; ours sets linked
-    # inputs to their senders' initial outputs first. Writing those as initial values makes
-    # both start from the same, consistent state.
+    # libcosim applies initial values after its first transfer along the connections; our
+    # master's first step reads every linked input at its sender's initial output. Writing
+    # those outputs as the linked inputs' initial values makes both take the same first step.
     from .master import Master
 
     master = Master(system)
     master.initialise()
-    linked = {(link.target, var) for link in system.links for var in link.target_vars}
+    linked = {
+        (link.target, d_var): master.initial_outputs[link.source][s_var]
+        for link in system.links for s_var, d_var in zip(link.source_vars, link.target_vars)
+    }
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ET.register_namespace("", NAMESPACE)
@@ -64,7 +67,7 @@ def export_osp(system: System, out_dir: Path) -> Path:
                                 stepSize=repr(float(scenario.period_of(name))))
         spec = scenario.components[name]
         values = {**spec.parameters, **spec.inputs,
-                  **{var: value for var, value in master.initial_inputs[name].items() if (name, var) in linked}}
+                  **{var: value for (target, var), value in linked.items() if target == name}}
         if values:
             initial = ET.SubElement(element, f"{{{NAMESPACE}}}InitialValues")
             types = {v.name: v.type for v in component.variables}

@@ -108,7 +108,8 @@ class Master:
         that e.g. a filter starts in steady state for the load it really sees at t0.
         Returns, per component in declaration order, ``(name, component, input names,
         output names, initial input values)``; ``self.initial_inputs`` maps each component
-        to the input values it was initialised with.
+        to the input values it was initialised with, ``self.initial_outputs`` to its outputs
+        after initialisation.
         """
         scenario, system = self.scenario, self.system
         t0 = scenario.start_s
@@ -137,6 +138,7 @@ class Master:
             initial_outputs[name] = dict(zip(out_names, values.tolist()))
             layout_by_name[name] = (name, comp, in_names, out_names, [start_inputs[n] for n in in_names])
         self.initial_inputs = {name: dict(zip(item[2], item[4])) for name, item in layout_by_name.items()}
+        self.initial_outputs = initial_outputs
         return [layout_by_name[name] for name in system.components]
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> tuple:
