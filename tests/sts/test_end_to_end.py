@@ -75,3 +75,32 @@ def test_body_fmu_gives_the_native_body_trajectory(tmp_path):
     fmu = run("sts_body_fmu", duration_s=1.5).frame
     columns = [c for c in native.columns if c.startswith("body.")]
     np.testing.assert_allclose(fmu[columns].to_numpy(), native[columns].to_numpy(), rtol=0, atol=1e-9)
+
+
+def test_qp_controller_stands_the_subject_up_with_the_cop_in_the_foot(tmp_path):
+    """The nominal scenario under the default QP law: an emergent seat-off and a valid rise.
+
+    Seat-off is the chair contact released by the plant (never scripted); the CoP the force
+    plate records stays in the foot from then on; the torques respect the controller's
+    limits; the timing and the peak force are those of healthy adults.
+    """
+    from components.controller.parameters import TORQUE_LIMIT_PER_KG
+    from components.controller.qp_controller import controller_body
+    from components.sts.metrics import REFERENCES
+
+    result = run("sts_nominal", tmp_path / "out")
+    summary = result.summary
+    frame = result.frame
+    assert summary["stood_up"]["value"] is True
+    assert summary["seat_off_s"]["value"] is not None
+    contact = frame["body.chair_contact"].to_numpy()
+    assert contact[0] > 0.5 and contact[-1] < 0.5
+    assert summary["min_cop_margin_after_seat_off_m"]["value"] >= 0.0
+    assert summary["qp_failures"]["value"] == 0
+    mass = controller_body(92.0, 1.93).total_mass_kg
+    for joint in ("ankle", "knee", "hip"):
+        limit = TORQUE_LIMIT_PER_KG[f"tau_max_{joint}"] * mass
+        assert np.abs(frame[f"controller.tau_{joint}"].to_numpy()).max() <= limit * (1 + 1e-9)
+    for key in ("rise_time_s", "seat_off_fraction", "peak_vertical_force_bw"):
+        low, high, _ = REFERENCES[key]
+        assert low <= summary[key]["value"] <= high, key
