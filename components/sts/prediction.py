@@ -35,7 +35,10 @@ which is exact for a latency that is no multiple of the period. The loop is stab
 spectral radius of the augmented one-period map is below one.
 
 What this predicts is the stability of *standing*: the rise itself (seated dynamics, the
-seat-off transient, torque limits, QP constraints, the knee stop) is not in the model.
+seat-off transient, torque limits, QP constraints) is not in the model, nor the switching
+between the two sides of the knee stop. The open side is the pessimistic one (the stop's
+damper acts without delay and removes the knee from the delayed loop), so its boundary is a
+lower bound of what a standing body on the stop tolerates.
 """
 
 from __future__ import annotations
@@ -140,13 +143,30 @@ def _plant(mass_kg: float, height_m: float, table: str, gravity_m_s2: float) -> 
     return a, b
 
 
-def body_plant(component: dict) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, B)`` of the scenario's ``body`` component (its subject; defaults as the body's)."""
+def body_plant(component: dict, knee_stop: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the scenario's ``body`` component (its subject; defaults as the body's).
+
+    Parameters
+    ----------
+    component : dict
+        The resolved ``body`` component of a scenario.
+    knee_stop : bool
+        Linearise on the closed side of the knee's hyper-extension stop instead: the stop's
+        spring and damper (``limit_stiffness_nm_rad``, ``limit_damping_nms_rad``) act on the
+        knee, as while a standing knee rests on it. Only when the stop is at the standing
+        angle (``knee_min_rad`` = 0, ``joint_limits`` on); else the plant is unchanged.
+    """
     from components.body.ports import PARAMETER_DEFAULTS
 
     parameters = {**PARAMETER_DEFAULTS, **(component.get("parameters") or {})}
     table = (component.get("options") or {}).get("table", "de_leva")
-    return _plant(float(parameters["mass_kg"]), float(parameters["height_m"]), table, float(parameters["gravity_m_s2"]))
+    a, b = _plant(float(parameters["mass_kg"]), float(parameters["height_m"]), table, float(parameters["gravity_m_s2"]))
+    if knee_stop and parameters["joint_limits"] and float(parameters["knee_min_rad"]) == 0.0:
+        a = a.copy()
+        # the stop's torque −k q_knee − c q̇_knee enters like a joint torque: through column 1 of B
+        a[3:, 1] -= b[3:, 1] * float(parameters["limit_stiffness_nm_rad"])
+        a[3:, 4] -= b[3:, 1] * float(parameters["limit_damping_nms_rad"])
+    return a, b
 
 
 # -------------------------------------------------------------------------- the controller
@@ -250,14 +270,14 @@ def controller_gain_of(component: dict) -> np.ndarray:
 
 # ------------------------------------------------------------------------------ the loop
 
-def standing_loop(scenario: dict) -> StandingLoop:
+def standing_loop(scenario: dict, knee_stop: bool = False) -> StandingLoop:
     """The linearised standing loop of a resolved sit-to-stand scenario.
 
     Uses components ``body`` and ``controller`` and the links from body to controller
-    (feedback) and back (torques).
+    (feedback) and back (torques); ``knee_stop`` as in :func:`body_plant`.
     """
     components = scenario["components"]
-    a, b = body_plant(components["body"])
+    a, b = body_plant(components["body"], knee_stop)
     controller = components["controller"]
     step = float(scenario["step_s"])
     latency = 0.0
@@ -321,12 +341,13 @@ def spectral_radius(loop: StandingLoop) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(period_map(loop)))))
 
 
-def max_stable_latency_steps(loop: StandingLoop, limit_steps: int) -> int | None:
+def max_stable_latency_steps(loop: StandingLoop, limit_steps: int, coarse_steps: int | None = None) -> int | None:
     """Largest link latency (base steps, ≤ ``limit_steps``) below which the loop is stable.
 
-    Scans upwards in steps of one controller period, then base step by base step inside the
-    first period found unstable. None if even no latency is unstable. A stable window beyond
-    the first unstable latency would not be reported (:func:`stability_windows` finds such).
+    Scans upwards in coarse steps (a whole number of controller periods, about a tenth of
+    ``limit_steps`` unless given), then bisects inside the first coarse step found unstable.
+    None if even no latency is unstable. A stable window beyond the first unstable latency is
+    not reported (:func:`stability_windows` checks every base step for such).
     """
     def unstable(steps: int) -> bool:
         return spectral_radius(loop.with_latency(steps)) >= 1.0
@@ -334,12 +355,16 @@ def max_stable_latency_steps(loop: StandingLoop, limit_steps: int) -> int | None
     if unstable(0):
         return None
     n = loop.period_steps
-    steps = 0
-    while steps < limit_steps:
-        upper = min(steps + n, limit_steps)
-        if unstable(upper):
-            return next((fine - 1 for fine in range(steps + 1, upper) if unstable(fine)), upper - 1)
-        steps = upper
+    coarse = coarse_steps or n * max(1, math.ceil(limit_steps / 10 / n))
+    low = 0
+    while low < limit_steps:
+        high = min(low + coarse, limit_steps)
+        if unstable(high):
+            while high - low > 1:  # stable at low, unstable at high
+                mid = (low + high) // 2
+                low, high = (mid, high) if not unstable(mid) else (low, mid)
+            return low
+        low = high
     return limit_steps
 
 
@@ -359,7 +384,7 @@ def stability_windows(loop: StandingLoop, limit_steps: int) -> list[tuple[int, i
     return windows
 
 
-def standing_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str,
+def standing_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str, knee_stop: bool = False,
                        search_factor: float = 2.0) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Prediction hook: standing stability of each design point and the boundary per period.
 
@@ -370,32 +395,45 @@ def standing_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str,
         ``scenario`` (resolved scenario dict).
     period_axis, latency_axis : str
         Axis columns holding the controller period (s) and the feedback latency (s).
+    knee_stop : bool
+        Which side of the knee's hyper-extension stop gives ``stable`` and the drawn boundary:
+        the open side (False, the free body) or the stop engaged (True). The other side is
+        returned too, in the ``*_knee_on_stop`` / ``*_knee_free`` columns: a standing knee at
+        q_knee = 0 sits on the edge between them.
     search_factor : float
         The boundary is searched up to this many times the grid's largest latency (or period).
 
     Returns
     -------
     points : DataFrame
-        ``grid``'s index; ``stable`` (bool), ``spectral_radius`` (per period) and
-        ``loop_delay_s`` (s), the delay from measurement to torque, P + L.
+        ``grid``'s index; ``stable`` (bool), ``spectral_radius`` (per period),
+        ``loop_delay_s`` (s, from measurement to torque: P + L), and the same two for the
+        other side of the knee stop.
     boundary : DataFrame
-        The other axis columns (``period_axis`` and the facet among them) and ``latency_axis``:
-        the largest stable latency (s, base-step resolution; NaN if unstable without latency).
+        The other axis columns (``period_axis`` and the facet among them), ``latency_axis``:
+        the largest stable latency (s, base-step resolution; NaN if unstable without latency),
+        and the other side's, ``latency_s_knee_on_stop`` or ``latency_s_knee_free``.
     """
+    other = "knee_free" if knee_stop else "knee_on_stop"
+    sides = {"": knee_stop, f"_{other}": not knee_stop}
+    columns = {}
+    for suffix, engaged in sides.items():
+        radius = [spectral_radius(standing_loop(s, engaged)) for s in grid["scenario"]]
+        columns[f"stable{suffix}"] = [r < 1.0 for r in radius]
+        columns[f"spectral_radius{suffix}"] = radius
     loops = [standing_loop(s) for s in grid["scenario"]]
-    radius = [spectral_radius(loop) for loop in loops]
-    points = pd.DataFrame({
-        "stable": [r < 1.0 for r in radius],
-        "spectral_radius": radius,
-        "loop_delay_s": [loop.period_s + loop.latency_steps * loop.step_s for loop in loops],
-    }, index=grid.index)
+    columns["loop_delay_s"] = [loop.period_s + loop.latency_steps * loop.step_s for loop in loops]
+    points = pd.DataFrame(columns, index=grid.index)
+
     largest = float(pd.to_numeric(grid[latency_axis]).max())
     others = [c for c in grid.columns if c not in ("scenario", latency_axis)]
     rows = []
     for values, group in grid.groupby(others, sort=True):
-        loop = standing_loop(group["scenario"].iloc[0])
-        limit = max(1, int(round(search_factor * max(largest, loop.period_s) / loop.step_s)))
-        steps = max_stable_latency_steps(loop, limit)
-        rows.append({**dict(zip(others, values if isinstance(values, tuple) else (values,))),
-                     latency_axis: np.nan if steps is None else steps * loop.step_s})
+        row = dict(zip(others, values if isinstance(values, tuple) else (values,)))
+        for suffix, engaged in sides.items():
+            loop = standing_loop(group["scenario"].iloc[0], engaged).with_latency(0)
+            limit = max(1, int(round(search_factor * max(largest, loop.period_s) / loop.step_s)))
+            steps = max_stable_latency_steps(loop, limit)
+            row[f"{latency_axis}{suffix}"] = np.nan if steps is None else steps * loop.step_s
+        rows.append(row)
     return points, pd.DataFrame(rows)
