@@ -44,6 +44,8 @@ class StsBody(Fmi2Slave):
         if self.resources is not None and (Path(self.resources) / OPTIONS_FILE).exists():
             self.options = json.loads((Path(self.resources) / OPTIONS_FILE).read_text())
         self.plant = None
+        #: Torque inputs the importer has set (a value set during initialisation must stand).
+        self._torques_set: set[str] = set()
         self._outputs = [0.0] * len(OUTPUTS)
         for name, _, text in INPUTS:
             setattr(self, name, 0.0)
@@ -65,10 +67,17 @@ class StsBody(Fmi2Slave):
 
         parameters = {p.name: getattr(self, p.name) for p in PARAMETERS}
         self.plant = BodyPlant(parameters, start_time=getattr(self, "_start_time", 0.0), **self.options)
-        # As in the native component: until the master sets them, the torques hold the posture.
+        # As in the native component: until the importer sets them, the torques hold the
+        # posture; torques it set during initialisation (FMI 2.0 allows inputs there) stand.
         for (name, _, _), tau in zip(INPUTS, self.plant.static_torques):
-            setattr(self, name, float(tau))
+            if name not in self._torques_set:
+                setattr(self, name, float(tau))
         self._outputs = self.plant.outputs.tolist()
+
+    def set_real(self, vrs, values):
+        for vr in vrs:
+            self._torques_set.add(self.vars[vr].name)
+        super().set_real(vrs, values)
 
     def get_real(self, vrs):
         # Reading the outputs is the common call, every step: one lookup per reference
