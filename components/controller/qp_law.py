@@ -9,9 +9,10 @@ Decision variables ``z`` (8,):
   the cone (|λₜ| ≤ μ λₙ) at once; keeping λ as variables is needed because, with the feet
   fixed and every joint actuated, the seat force is an internal force that the accelerations
   do not determine. The edge form also keeps active sets non-degenerate;
-* three slacks, ≥ 0, with exact (linear) penalties: the viability barrier (m/s), the foot
-  rows (CoP and friction, in m and body weights) and the joint range barriers (rad/s²). They
-  keep the QP feasible in states the hard rows cannot recover from.
+* three slacks, ≥ 0, with exact (linear) penalties: the viability barrier after seat-off (m/s)
+  or the seat force floor while seated (body weights), the foot rows (CoP and friction, in m
+  and body weights) and the joint range barriers (rad/s²). They keep the QP feasible in states
+  the hard rows cannot recover from.
 
 Cost (eq. 5–8): task norms weighted by Λᵢ = (Jᵢ M⁻¹ Jᵢᵀ)†, task 2 evaluated on ``P₁ q̈``, the
 posture term on ``P₁ P₂|₁ q̈``, all projectors dynamically consistent (M-orthogonal)::
@@ -30,13 +31,15 @@ Two variants share the variables and rows; the parameter ``variant`` switches ro
   cone) while the seat point is within ``contact_gap_m`` of its start height; feet welded
   (bilateral) with no limit on the centre of pressure.
 * **default** (0): the paper's law plus what a physically valid rise needs — unilateral heel
-  and toe so that the CoP stays in the foot, foot friction, an active set for the seat (held
-  still while the planned normal force exceeds ``seat_release_force_n``) whose internal force
-  is chosen by least joint effort at rest giving way to a minimum-seat-force term as the
-  sigmoid rises, task 1 dominant until seat-off and relaxed to momentum damping after, a
-  posture task toward upright standing (minimum-jerk from the seat-off posture), a head
-  reference likewise, joint range barriers, and a viability barrier on the extrapolated CoM
-  ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
+  and toe so that the CoP stays ``cop_margin_m`` inside the foot, foot friction, an active set
+  for the seat (held still while the planned normal force exceeds ``seat_release_force_n``)
+  whose internal force is chosen by least joint effort at rest giving way to a
+  minimum-seat-force term as the sigmoid rises, a floor on that force (the share of the
+  weight the feet could not carry with their CoP at a release point over the foot) so that
+  the seat unloads only once the CoM is over the foot, task 1 dominant until seat-off and
+  relaxed to momentum damping after, a posture task toward upright standing (minimum-jerk
+  from the seat-off posture), a head reference likewise, joint range barriers, and a
+  viability barrier on the extrapolated CoM ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
 
 Joint torque limits apply to both variants.
 """
