@@ -11,6 +11,7 @@ Scenario sources are resolved here: ``fmu: path.fmu`` (relative to the scenario 
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
 import importlib
@@ -26,6 +27,16 @@ import numpy as np
 from .component import Component, ComponentError, Variable
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+
+#: Folders of FMUs extracted by this process and not yet removed: a safety net at exit for
+#: instances that were never terminated (an interrupted run, an exception in user code).
+_EXTRACTED: set[str] = set()
+
+
+@atexit.register
+def _remove_extracted() -> None:
+    for folder in list(_EXTRACTED):
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def file_sha256(path: Path) -> str:
@@ -97,6 +108,7 @@ class FmuComponent(Component):
         from .fmi_logging import InstanceCallbacks
 
         self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="cosim-fmu-"))
+        _EXTRACTED.add(self._unzipped)
         cs = self.description.coSimulation
         self._slave = FMU2Slave(
             guid=self.description.guid,
@@ -218,6 +230,7 @@ class FmuComponent(Component):
             self._callbacks.release()
         if self._unzipped:
             shutil.rmtree(self._unzipped, ignore_errors=True)
+            _EXTRACTED.discard(self._unzipped)
             self._unzipped = None
 
 
