@@ -233,3 +233,33 @@ def test_a_failed_solve_holds_the_last_torques_and_is_counted(body, step, parame
         assert y[out["qp_status"]] == status
         assert y[out["qp_failures"]] == k
         assert np.all(np.isfinite(y))
+
+
+def test_seat_carries_the_weight_the_feet_cannot_until_the_com_is_over_the_foot(body, law, parameters):
+    """Default law, seated: λₙ ≥ m g (x_r − x_com) / (x_r − x_seat), unless its slack is used.
+
+    ``x_r`` is the release point over the foot; once the CoM is ahead of it the floor is zero
+    and the minimum-seat-force term may empty the seat.
+    """
+    rng = np.random.default_rng(11)
+    solver = _solver(law, "daqp", None)
+    p = parameters()
+    params = body.params
+    release_x = (params.heel_x_m + p[PARAMETER_INDEX["cop_margin_m"]]
+                 + p[PARAMETER_INDEX["seat_release_com_offset_m"]])
+    weight = body.total_mass_kg * params.gravity_m_s2
+    held, free = 0, 0
+    for _ in range(300):
+        q = rng.uniform([-0.6, 1.3, -2.6], [-0.1, 2.0, -1.0])
+        dq = rng.uniform(-0.3, 0.3, 3)
+        _, sol = solve(law, solver, q, dq, rng.uniform(0.0, 2.0), memory(body, q, 1.0), p)
+        if not solver.stats()["success"] or sol["x"][5] > 1e-9:
+            continue
+        _, force = law.torques(q, dq, sol["x"], p)
+        normal = float(np.array(force).ravel()[1])
+        com_x, seat_x = body.position("com", q)[0], body.position("seat", q)[0]
+        share = np.clip((release_x - com_x) / max(release_x - seat_x, 1e-3), 0.0, 1.0)
+        assert normal >= share * weight * (1 - 1e-9) - 1e-6
+        held += share > 0.05
+        free += share == 0.0
+    assert held >= 20 and free >= 5, (held, free)
