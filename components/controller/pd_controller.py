@@ -28,8 +28,12 @@ the rest, so that the seat unloads gradually and is empty at the planned seat-of
 is complete from the start (the chair cannot hold the trunk). Seat-off is not switched: once
 r = 1 the feedforward of the rise lifts the thigh off the chair. K (3, 6) is the LQR gain of
 the gravity-compensated model linearised at upright standing (``M₀ δq̈ = u``), computed with
-python-control at build time. Same port contract as the QP controller; limits saturate the
-torque.
+python-control at build time.
+
+One balance term follows: after the planned seat-off, :func:`cop_limited_ankle_torque` clamps
+the ankle torque so that the model's CoP for the command stays ``cop_margin_m`` inside the
+foot (a safety net for small departures from the path; on the path it is idle). Then the
+limits saturate the torque. Same port contract as the QP controller.
 """
 
 from __future__ import annotations
@@ -322,7 +326,7 @@ class Plan:
     zmp_margin_m : float
         Smallest distance of the planned ZMP to the heel or the toe over the checked window, m.
     converged : bool
-        The solver's success flag.
+        SLSQP reported success and the point meets every constraint (to 1e-6).
     """
 
     parameters: dict[str, float]
@@ -332,7 +336,7 @@ class Plan:
 
 def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: float = 0.15,
               max_trunk_flexion_rad: float = 1.2, min_seat_off_fraction: float = 0.3,
-              max_vertical_force_bw: float = 1.5, torque_fraction: float = 0.8, seat_friction: float = 0.6,
+              max_vertical_force_bw: float = 1.5, torque_fraction: float = 0.8, friction_coefficient: float = 0.6,
               initial: dict[str, float] | None = None) -> Plan:
     """Choose the path (:data:`PLAN_NAMES`) that keeps the planned ZMP inside the foot.
 
@@ -342,7 +346,7 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
 
     * the rise lifts the seat point (its vertical velocity ≥ 0) and the feet push (vertical
       force ≥ 0.3 body weight, at most ``max_vertical_force_bw``, inside a friction cone of
-      ``seat_friction``, the lower of the seat and foot coefficients);
+      ``friction_coefficient``);
     * the torques of the free body after seat-off, and the hip's before, stay within
       ``torque_fraction`` of the default limits;
     * no knee hyper-extension, hip extension ≤ 0.3 rad, the HAT leans forward by at most
@@ -361,8 +365,25 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
         is then nearly unloaded, and a force plate under chair and feet (which reads this ZMP,
         through a low-pass filter of about 0.12 s delay) shows a centre of pressure inside
         the foot from seat-off on.
+    max_trunk_flexion_rad : float
+        Largest forward lean of the HAT (absolute angle), rad.
+    min_seat_off_fraction : float
+        Smallest ratio of flexion to flexion plus rise duration, 1.
+    max_vertical_force_bw : float
+        Largest vertical ground force after seat-off, body weights.
+    torque_fraction : float
+        Share of the default torque limits (``TORQUE_LIMIT_PER_KG``) the plan may use, 1; the
+        rest is left to the feedback.
+    friction_coefficient : float
+        Coulomb coefficient of the ground force's cone, 1 (default: the lower of the body's
+        seat, 0.6, and foot, 0.8, coefficients).
     initial : dict, optional
         Starting point (default: the table's defaults).
+
+    Returns
+    -------
+    Plan
+        ``converged`` is False when SLSQP fails or its point breaks a constraint by > 1e-6.
     """
     q_start = np.asarray(q_start, float)
     names = PLAN_NAMES
@@ -395,7 +416,7 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     rows = []
     for part in (lead, rise):
         rows += [part[0, :] - heel - margin, toe - part[0, :] - margin]
-    rows += [rise[2, :] - 0.3, max_vertical_force_bw - rise[2, :], seat_friction * rise[2, :] - ca.fabs(rise[1, :])]
+    rows += [rise[2, :] - 0.3, max_vertical_force_bw - rise[2, :], friction_coefficient * rise[2, :] - ca.fabs(rise[1, :])]
     rows += [limits[j] - ca.fabs(rise[3 + j, :]) for j in range(3)]
     rows += [limits[2] - ca.fabs(flexion[5, :])]
     rows += [rise[7, :], rise[6, 1:] - rise[6, 0]]  # the seat point goes up only
