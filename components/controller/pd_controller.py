@@ -450,9 +450,11 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
 
 
 @lru_cache(maxsize=8)
-def _nominal_plan(params, seat_height_m: float, trunk_angle_rad: float, onset_s: float) -> Plan:
+def _nominal_plan(params, seat_height_m: float, trunk_angle_rad: float, knee_angle_rad: float | None,
+                  onset_s: float) -> Plan:
     """:func:`plan_rise` from the seated posture of ``params`` (a sweep builds one model many times)."""
-    return plan_rise(SymbolicBody(params), seated_posture(params, seat_height_m, trunk_angle_rad), onset_s=onset_s)
+    start = seated_posture(params, seat_height_m, trunk_angle_rad, knee_angle_rad=knee_angle_rad)
+    return plan_rise(SymbolicBody(params), start, onset_s=onset_s)
 
 
 def _parameter_vector(values: dict[str, float] | None = None) -> np.ndarray:
@@ -466,7 +468,8 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
                        position_tolerance_rad: float = 0.05, velocity_tolerance_rad_s: float = 3.0,
                        torque_budget_nm: float = 60.0, seat_height_m: float = 0.45, trunk_angle_rad: float = -0.1,
-                       plan: bool = True, model_name: str = "pd_controller") -> FmuSpec:
+                       knee_angle_rad: float | None = None, plan: bool = True,
+                       model_name: str = "pd_controller") -> FmuSpec:
     """The :class:`FmuSpec` of the PD baseline.
 
     Parameters
@@ -480,6 +483,9 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     seat_height_m, trunk_angle_rad : float
         Nominal seated start (seat surface height, m; absolute HAT angle, rad) the path is
         planned from; at run time the path starts from the posture at the first sample.
+    knee_angle_rad : float, optional
+        ``q_knee`` of that start, rad; None (or 0, as the body component reads it): thighs
+        flat on the seat.
     plan : bool
         Run :func:`plan_rise` for this model (else the table's path defaults).
     """
@@ -489,7 +495,7 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     margin = None
     if plan:
         onset = (parameters or {}).get("onset_s", PD_PARAMETERS[_INDEX["onset_s"]].default)
-        result = _nominal_plan(model.params, seat_height_m, trunk_angle_rad, onset)
+        result = _nominal_plan(model.params, seat_height_m, trunk_angle_rad, knee_angle_rad or None, onset)
         if not result.converged:
             raise RuntimeError(f"no path keeps the planned ZMP of this model inside its foot "
                                f"(margin {result.zmp_margin_m:.3f} m)")
