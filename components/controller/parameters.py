@@ -87,6 +87,9 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
               "default law: weight of the angular momentum task until seat-off (dominant)", 0.0, True),
     Parameter("momentum_weight_standing", "", 0.05,
               "default law: weight of the angular momentum task after seat-off (relaxed)", 0.0),
+    Parameter("seat_off_blend_s", "s", 0.2,
+              "default law: the seated momentum drive and task-1 weight fade out over this after seat-off",
+              0.0, True),
     Parameter("strict_after_seat_off", "", 0.0,
               "default law after seat-off: 1 keeps task 1 strictly dominant (projection), "
               "0 only weights it (relaxed)", 0.0, False, 1.0),

@@ -173,7 +173,13 @@ class QpLaw:
         # Paper: the sigmoid is the desired rate itself. Default: the same sigmoid drives a
         # damped momentum, so that L settles at −amplitude/damping instead of growing without
         # bound until seat-off; after seat-off only the damping remains.
-        lam_dot_default = ca.if_else(seated, lam_dot_profile + lam_dot_damped, lam_dot_damped)
+        # After seat-off the seated momentum drive and task-1 weight fade out over
+        # ``seat_off_blend_s`` (quintic from 1 to 0) instead of switching: the switch was a
+        # step of up to 17 N·m in one sample (7 N·m left with the fade, from the seat rows
+        # going away). The projection is dropped at once; fading it did not help.
+        fade, _, _ = minimum_jerk(time - self._t_off, 1.0, 0.0, _param(p, "seat_off_blend_s"))
+        fade = ca.if_else(seated, 1.0, fade)
+        lam_dot_default = lam_dot_profile * fade + lam_dot_damped
         lam_dot_ref = ca.if_else(paper, lam_dot_profile, lam_dot_default)
 
         head = b.points["head"]
@@ -204,8 +210,10 @@ class QpLaw:
         posture = ddq_ref + _param(p, "posture_kp_per_s2") * (q_ref - q) + _param(p, "posture_kd_per_s") * (dq_ref - dq)
         posture = ca.if_else(paper, ca.DM.zeros(3), posture)
 
-        w1 = ca.if_else(paper, 1.0, ca.if_else(seated, _param(p, "momentum_weight_seated"),
-                                                 _param(p, "momentum_weight_standing")))
+        w_seated, w_standing = _param(p, "momentum_weight_seated"), _param(p, "momentum_weight_standing")
+        # Geometric blend: the two weights differ by four decades.
+        w1_default = ca.exp(fade * ca.log(w_seated) + (1 - fade) * ca.log(ca.fmax(w_standing, 1e-12)))
+        w1 = ca.if_else(paper, 1.0, w1_default)
         w3 = ca.if_else(paper, 1.0, _param(p, "posture_weight"))
         strict = ca.if_else(standing, _param(p, "strict_after_seat_off"), 1.0)
         return dict(j1=j1, b1=b1, j2=j2, b2=b2, posture=posture, w1=w1, w2=1.0, w3=w3, strict=strict,
