@@ -1,6 +1,7 @@
 """Master overhead per macro step for chains of 1, 3 and 10 tiny FMUs, side by side.
 
-Ours (``cosim`` master, Jacobi, one recorded signal) vs a naive loop over fmpy's
+Ours (``cosim`` master, Jacobi, one recorded signal), both with its Python loop forced and
+with the compiled kernel it uses for FMU-only systems (``cosim.kernel``), vs a naive loop over fmpy's
 ``FMU2Slave`` (``setReal``/``doStep``/``getReal`` with Python lists) vs libcosim (through
 libcosimpy, no observer) on the very same FMUs and step. Each tiny FMU is a sampled gain
 ``y = k u`` built with our builder, so component time is negligible and what is measured is
@@ -33,9 +34,20 @@ def chain_scenario(fmu: Path, count: int, steps: int) -> dict:
             "record": {"period_s": 0.1, "signals": [f"g{count - 1}.y"]}}
 
 
-def ours(fmu: Path, count: int, steps: int) -> float:
-    scenario = validate(chain_scenario(fmu, count, steps), "bench")
-    return run_scenario(scenario, fmu.parent, "bench").info["stepping_s"]
+def ours(fmu: Path, count: int, steps: int, kernel: bool = True) -> float:
+    """Stepping time of our master; ``kernel=False`` forces its Python loop."""
+    import cosim.master
+
+    saved, cosim.master.USE_KERNEL = cosim.master.USE_KERNEL, kernel
+    try:
+        scenario = validate(chain_scenario(fmu, count, steps), "bench")
+        return run_scenario(scenario, fmu.parent, "bench").info["stepping_s"]
+    finally:
+        cosim.master.USE_KERNEL = saved
+
+
+def ours_python(fmu: Path, count: int, steps: int) -> float:
+    return ours(fmu, count, steps, kernel=False)
 
 
 def fmpy_naive(fmu: Path, count: int, steps: int) -> float:
@@ -106,18 +118,22 @@ def main() -> None:
     rows = []
     for count in (1, 3, 10):
         results = {}
-        for name, runner in (("ours", ours), ("fmpy FMU2Slave loop", fmpy_naive), ("libcosim", libcosim)):
+        runners = (("ours Python", ours_python), ("ours kernel", ours), ("fmpy FMU2Slave loop", fmpy_naive),
+                   ("libcosim", libcosim))
+        for name, runner in runners:
             if runner(fmu, count, 10) is None:
                 results[name] = None
                 continue
             median, spread = repeat(lambda: runner(fmu, count, args.steps), args.repeats)
             results[name] = (median / args.steps * 1e6, spread / args.steps * 1e6)
-        us = lambda key: "n/a" if results[key] is None else f"{results[key][0]:.1f} ± {results[key][1]:.1f}"  # noqa: E731
-        ratio = lambda key: "n/a" if results[key] is None else f"{results[key][0] / results['ours'][0]:.2f}"  # noqa: E731
-        rows.append([count, us("ours"), us("fmpy FMU2Slave loop"), us("libcosim"), ratio("fmpy FMU2Slave loop"), ratio("libcosim")])
+        us = lambda key: "n/a" if results[key] is None else f"{results[key][0]:.2f} ± {results[key][1]:.2f}"  # noqa: E731
+        ratio = lambda key: "n/a" if results[key] is None else f"{results[key][0] / results['ours kernel'][0]:.1f}"  # noqa: E731
+        rows.append([count, us("ours Python"), us("ours kernel"), us("fmpy FMU2Slave loop"), us("libcosim"),
+                     ratio("ours Python"), ratio("fmpy FMU2Slave loop"), ratio("libcosim")])
     print_table(
         f"master overhead per macro step (µs, median ± half IQR of {args.repeats} runs of {args.steps} steps)",
-        ["FMUs", "ours", "fmpy loop", "libcosim", "fmpy/ours", "libcosim/ours"], rows, args.json,
+        ["FMUs", "ours Python", "ours kernel", "fmpy loop", "libcosim",
+         "Python/kernel", "fmpy/kernel", "libcosim/kernel"], rows, args.json,
     )
     shutil.rmtree(build_dir, ignore_errors=True)
 

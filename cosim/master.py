@@ -15,6 +15,7 @@ it is due), so latency is counted in base steps whatever the periods.
 
 from __future__ import annotations
 
+import ctypes
 import inspect
 import math
 import time as wallclock
@@ -23,11 +24,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernel as compiled
 from .component import ComponentError
+from .components import _STATUS, FmuComponent
 from .errors import RunError
 from .links import Link
 from .recorder import Recorder
 from .system import System, derived_order
+
+#: Whether :meth:`Master.run` uses the compiled kernel for eligible systems (see
+#: :mod:`cosim.kernel`); ``Master(..., kernel=...)`` overrides it per master.
+USE_KERNEL = True
 
 
 @dataclass
@@ -48,6 +55,9 @@ class _Slot:
     write: Callable[[], None]
     read: Callable[[], None]
     step: Callable[[float, float], None]
+    component: object = None
+    in_vr: np.ndarray | None = None
+    out_vr: np.ndarray | None = None
     pending_step: int = -1
     gather_src: np.ndarray | None = None
     gather_dst: np.ndarray | None = None
@@ -89,13 +99,27 @@ class RunStats:
 
 
 class Master:
-    """Runs an assembled :class:`System` from its start to its end time."""
+    """Runs an assembled :class:`System` from its start to its end time.
 
-    def __init__(self, system: System, profile: bool = False):
+    Parameters
+    ----------
+    system : System
+    profile : bool
+        Time each component's steps (``stats.component_s``); always the Python loop.
+    kernel : bool or None
+        Whether an eligible system runs in the compiled kernel (:mod:`cosim.kernel`);
+        None follows the module switch :data:`USE_KERNEL`. Both loops give bit-identical
+        results; ``kernel=False`` forces the Python loop.
+    """
+
+    def __init__(self, system: System, profile: bool = False, kernel: bool | None = None):
         self.system = system
         self.scenario = system.scenario
         self.profile = profile
+        self.kernel = kernel
         self.stats = RunStats()
+        #: True when the last :meth:`run` stepped in the compiled kernel.
+        self.used_kernel = False
 
     def _period_steps(self, name: str) -> int:
         return int(round(self.scenario.period_of(name) / self.scenario.step_s))
@@ -153,7 +177,7 @@ class Master:
         n_out = sum(len(item[3]) for item in layout)
         self.inputs = inputs = np.zeros(n_in)
         self.published = published = np.zeros(n_out)
-        scratch = np.zeros(n_out)
+        self._scratch = scratch = np.zeros(n_out)
         pending = np.zeros(n_out)
 
         slots: dict[str, _Slot] = {}
@@ -171,7 +195,10 @@ class Master:
                 write=comp.real_writer(in_refs, inputs[ins]) if in_names else _nothing,
                 read=comp.real_reader(out_refs, scratch[outs]) if out_names else _nothing,
                 step=comp.do_step,
+                component=comp,
             )
+            if isinstance(comp, FmuComponent):
+                slot.in_vr, slot.out_vr = comp._vr[in_refs], comp._vr[out_refs]
             try:
                 slot.read()
             except ComponentError as exc:
@@ -226,6 +253,10 @@ class Master:
         recorder = Recorder(names, total_steps // record_every + 1)
         row = np.zeros(len(names))
 
+        kernel = None if self.profile else self._kernel_for(
+            order, impaired, total_steps, jacobi, single_rate, record_every,
+            (out_cols, out_idx, in_cols, in_idx), recorder, pending, scratch)
+        self.used_kernel = kernel is not None
         self.stats.setup_s = wallclock.perf_counter() - start_clock
         component_time = {n: 0.0 for n in slots}
         report_every = max(1, total_steps // 200)
@@ -243,6 +274,9 @@ class Master:
 
         stepping_start = clock()
         n = 0
+        if kernel is not None:
+            self._run_kernel(kernel, order, progress, total_steps, report_every, jacobi, recorder)
+            return self._finish(clock() - stepping_start, component_time, total_steps, recorder)
         try:
             for n in range(total_steps + 1):
                 t = t0 + n * h
@@ -292,10 +326,110 @@ class Master:
         except ComponentError as exc:
             raise RunError(str(exc)) from None
 
-        self.stats.stepping_s = clock() - stepping_start
+        return self._finish(clock() - stepping_start, component_time, total_steps, recorder)
+
+    def _finish(self, stepping_s: float, component_time: dict, total_steps: int, recorder: Recorder) -> tuple:
+        self.stats.stepping_s = stepping_s
         self.stats.component_s = component_time
         self.stats.steps = total_steps
         return recorder.frame(), self.stats
+
+    # -- the compiled kernel ---------------------------------------------------------------
+
+    def _kernel_for(self, order, impaired, total_steps, jacobi, single_rate, record_every, recorded,
+                    recorder, pending, scratch):
+        """A :class:`cosim.kernel.KernelRun` for this run, or None when the system is not eligible.
+
+        Eligible: the kernel is enabled, every component is an :class:`FmuComponent`, and
+        every link that is not ideal has a latency and no other impairment (no jitter, loss,
+        noise, saturation or quantisation); those are the links the kernel reproduces
+        exactly without random draws.
+        """
+        enabled = USE_KERNEL if self.kernel is None else self.kernel
+        if not enabled or not order:
+            return None
+        if not all(type(slot.component) is FmuComponent for slot in order):
+            return None
+        for link, _, _ in impaired:
+            if (link.noise_std or link.quantization or link.saturation is not None or link.loss_probability
+                    or link.timing.jitter_steps or link.timing.delay_steps < 1):
+                return None
+        library = compiled.load()
+        if library is None:
+            return None
+        n_in, n_out = len(self.inputs), len(self.published)
+        in_vr, out_vr = np.zeros(n_in, np.uint32), np.zeros(n_out, np.uint32)
+        for slot in order:
+            in_vr[slot.inputs], out_vr[slot.outputs] = slot.in_vr, slot.out_vr
+        try:
+            return self._kernel_run(library, order, in_vr, out_vr, total_steps, jacobi, single_rate,
+                                    record_every, recorded, recorder, pending, scratch)
+        except (TypeError, ctypes.ArgumentError):  # e.g. FMI functions not reachable as C pointers
+            return None
+
+    def _kernel_run(self, library, order, in_vr, out_vr, total_steps, jacobi, single_rate, record_every,
+                    recorded, recorder, pending, scratch):
+        """The kernel's view of this run's slots, links, buffers and recorder table."""
+        out_cols, out_idx, in_cols, in_idx = recorded
+        return compiled.KernelRun(
+            library, [slot.component for slot in order], in_vr, out_vr,
+            [slot.inputs for slot in order], [slot.outputs for slot in order],
+            [slot.period_steps for slot in order], [slot.period_s for slot in order],
+            [(slot.gather_src, slot.gather_dst) for slot in order],
+            [[(link.timing.delay_steps, src, dst, link._held.copy()) for link, src, dst in slot.impaired]
+             for slot in order],
+            {"inputs": self.inputs, "published": self.published, "scratch": scratch, "pending": pending},
+            self.scenario.start_s, self.scenario.step_s, total_steps, jacobi, single_rate, record_every,
+            out_cols, out_idx, in_cols, in_idx, recorder._data,
+        )
+
+    def _run_kernel(self, kernel, order, progress, total_steps, report_every, jacobi, recorder) -> None:
+        """Step the whole run in the kernel, in chunks between progress reports.
+
+        The kernel stops early on a failed FMI call (the message is formatted here as the
+        Python loop formats it) and on outputs that need the exact finiteness check (run
+        here; the kernel resumes where it stopped when they pass).
+        """
+        t0, h = self.scenario.start_s, self.scenario.step_s
+        begin = 0
+        while begin <= total_steps:
+            end = total_steps if progress is None else min(total_steps, (begin // report_every + 1) * report_every)
+            if progress is not None and begin % report_every == 0:
+                end = begin
+            first, resume = begin, -1
+            while first <= end:
+                code = kernel.run(first, end, resume)
+                if code == compiled.DONE:
+                    break
+                step, index, call, status = kernel.stop
+                t = t0 + step * h
+                slot = order[index] if index >= 0 else None
+                if code == compiled.FAILED:
+                    raise RunError(self._kernel_error(slot, call, status, t)) from None
+                if jacobi:
+                    if not math.isfinite(self._scratch.sum()):
+                        self._find_non_finite(order, self._scratch, t)
+                    first, resume = step + 1, -1
+                else:
+                    self._check_finite(slot, self._scratch, t + slot.period_s)
+                    first, resume = step, index
+            recorder._count = kernel.rows_done
+            if progress is not None:
+                progress(end, total_steps)
+            begin = end + 1
+
+    @staticmethod
+    def _kernel_error(slot: _Slot, call: str, status: int, time: float) -> str:
+        """The message the Python loop gives for ``call`` of ``slot`` returning ``status``."""
+        component = slot.component
+        if call == "fmi2DoStep":
+            return (f"component '{component.instance_name}': fmi2DoStep returned {_STATUS.get(status, status)}"
+                    f" at t={time:.9g} s{component._last_log()}")
+        try:
+            component._raise_status(call, status)
+        except ComponentError as exc:
+            return str(exc)
+        return f"component '{component.instance_name}': {call} returned {status}"
 
     @staticmethod
     def _check_finite(slot: _Slot, scratch: np.ndarray, time: float) -> None:
