@@ -164,3 +164,25 @@ def test_huge_finite_outputs_resume_after_the_exact_check(gain_fmu, tmp_path, al
             "record": {"signals": ["a.y", "b.y"]}}
     frame = both(data, tmp_path)
     assert isinstance(frame, pd.DataFrame) and frame["a.y"].iloc[-1] == 1.5e308
+
+
+def test_profiling_and_the_switch_keep_the_python_loop(integrator_fmu, gain_fmu, tmp_path, monkeypatch):
+    import cosim.master
+
+    scenario = validate(mixed(integrator_fmu, gain_fmu, "jacobi"), "test.yaml")
+    for kwargs, switch, expected in (({"profile": True}, True, False), ({}, False, False), ({}, True, True)):
+        monkeypatch.setattr(cosim.master, "USE_KERNEL", switch)
+        system = assemble(scenario, tmp_path, "test.yaml")
+        master = Master(system, **kwargs)
+        try:
+            master.run()
+        finally:
+            system.close()
+        assert master.used_kernel is expected
+
+
+def test_the_library_is_cached_in_the_fmu_dir_by_a_hash_of_its_source():
+    from cosim.fmus import default_fmu_dir
+
+    path = compiled.library_path()
+    assert path.parent == default_fmu_dir() and path.name.startswith("cosim-kernel-") and path.exists()
