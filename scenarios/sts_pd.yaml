@@ -16,7 +16,8 @@ components:
     parameters: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45, knee_angle_rad: 1.95}
   controller:
     fmu: builtin:pd_controller
-    options: {mass_kg: 92.0, height_m: 1.93}  # the controller's own body model
+    # the controller's own body model, and the seated start its reference is planned from
+    options: {mass_kg: 92.0, height_m: 1.93, knee_angle_rad: 1.95}
     period_s: 0.001
   plate:
     fmu: builtin:forceplate
