@@ -16,6 +16,7 @@ rewritten on resume. The driver is the only writer.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import sqlite3
@@ -25,6 +26,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from .task import RunOutcome
@@ -171,6 +173,12 @@ class Store:
         # mixed-type columns (labels, strings) would not convert to Arrow: keep them as text
         for column in table.columns:
             if table[column].dtype == object and column not in ("success",):
+                present = [v for v in table[column] if v is not None and not (isinstance(v, float) and math.isnan(v))]
+                if present and all(isinstance(v, bool | np.bool_) for v in present):
+                    # a boolean metric with failed runs (NaN): nullable booleans, not text
+                    table[column] = table[column].map(lambda v: bool(v) if isinstance(v, bool | np.bool_) else None)
+                    table[column] = table[column].astype("boolean")
+                    continue
                 kinds = {type(v) for v in table[column] if v is not None}
                 if len(kinds) > 1 or (kinds and not kinds <= {str, bool, float, int}):
                     table[column] = table[column].map(lambda v: None if v is None else str(v))

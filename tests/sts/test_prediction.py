@@ -160,6 +160,11 @@ def test_tiny_sweep_of_the_sit_to_stand_file_runs_serially(tmp_path):
     sweep_file.write_text(yaml.safe_dump(spec))
     report = run_sweep(sweep_file, tmp_path / "store", executor="serial")
     assert report.planned == 4 and report.complete + report.failed == 4
+    import pandas as pd
+
+    table = pd.read_parquet(tmp_path / "store" / "table.parquet")
+    # boolean summary metrics stay booleans in the table, also next to a failed run's gap
+    assert str(table["stood_up"].dtype) in ("bool", "boolean")
     files = draw_maps(tmp_path / "store")
     assert any(f.name == "map_success.png" for f in files)
     assert (tmp_path / "store" / "maps" / "boundary.csv").is_file()
