@@ -29,7 +29,8 @@ def _overrides(pairs: list[str] | None) -> dict:
 def _console(quiet: bool):
     from rich.console import Console
 
-    return Console(quiet=quiet, highlight=False)
+    # a terminal sets its own width; piped output (logs, CI) gets room for the summary tables
+    return Console(quiet=quiet, highlight=False, width=None if sys.stdout.isatty() else 120)
 
 
 def cmd_run(args) -> int:
@@ -68,8 +69,8 @@ def _print_summary(console, summary: dict) -> None:
     from rich.table import Table
 
     table = Table(title="summary", show_header=True)
-    table.add_column("metric")
-    table.add_column("value", justify="right")
+    table.add_column("metric", no_wrap=True)
+    table.add_column("value", justify="right", no_wrap=True)
     table.add_column("reference", style="dim")
     for key, entry in summary.items():
         if isinstance(entry, dict) and "value" in entry:
