@@ -14,10 +14,10 @@ controller at the end of its trajectory. Its pieces:
   of the controller FMU's own step function (the CasADi function its C code is generated
   from) with respect to the measured joint state, at standing and a time past the end of
   every reference. For the PD this is ``-∂G/∂q`` (gravity compensation) minus its LQR gain,
-  by automatic differentiation. The QP step calls a conic solver, which CasADi does not
-  differentiate: its gain is a one-sided finite difference of the step towards a flexed
-  knee (see :func:`controller_gain`); no inequality is active there, so the QP solution is a
-  smooth function of the state and the difference is its derivative.
+  by automatic differentiation. The QP step calls a conic solver, which CasADi differentiates
+  for the active set at the solution; no inequality that varies with the state is active at
+  standing (see :func:`controller_gain` for the knee barrier), so the QP solution is a smooth
+  function of the state there and a forward difference of the step agrees (tested).
 * **timing** (Jacobi master, base step h, controller period P = N h): the controller samples at
   t_m = m P and sees the body's state ``x(t_m − L)`` through the feedback link (L = latency,
   whole base steps); its torque becomes visible one period later (the co-simulation's
@@ -189,7 +189,7 @@ def _parameter(spec, name: str) -> float:
     return next(port.start for port in spec.parameters if port.name == name)
 
 
-def controller_gain(spec, parameters: dict | None = None) -> np.ndarray:
+def controller_gain(spec, parameters: dict | None = None, difference: bool = False) -> np.ndarray:
     """Torque gain ``∂τ/∂(q, q̇)`` (3, 6) of a controller FMU's step function at standing.
 
     Parameters
@@ -199,6 +199,9 @@ def controller_gain(spec, parameters: dict | None = None) -> np.ndarray:
         the torques first in ``y``).
     parameters : dict, optional
         Scenario overrides of its tunable parameters, by name.
+    difference : bool
+        Difference the step forwards (``+QP_GAIN_STEP`` on each input) instead of
+        differentiating it; also the fallback when CasADi cannot differentiate it.
 
     Returns
     -------
@@ -207,25 +210,26 @@ def controller_gain(spec, parameters: dict | None = None) -> np.ndarray:
 
     Notes
     -----
-    A step without a solver call is differentiated exactly (CasADi AD). The QP step is
-    differenced forwards (``+QP_GAIN_STEP`` on each input): on that side the knee is flexed
-    or flexing, the QP's knee barrier (active exactly at q_knee = 0, q̇_knee ≤ 0) is open and
-    the solution is smooth; on the other side the barrier takes the knee over, like the
-    body's own knee stop.
+    CasADi differentiates the step, the QP's conic solver included (the sensitivity of the
+    solution for the active set found at standing). The QP's knee barrier holds with equality
+    at q_knee = 0 at rest but with a zero multiplier, so it counts as inactive: the gain is
+    that of the side of a flexed or flexing knee, which is also the side a forward difference
+    sees; on the other side the barrier takes the knee over, like the body's own knee stop.
     """
     x, p = _standing_inputs(spec)
     names = [port.name for port in spec.parameters]
     for name, value in (parameters or {}).items():
         if name in names:
             p[names.index(name)] = float(value)
-    u = ca.MX.sym("u", 6)
-    tau = spec.step(x, u, p, STANDING_TIME_S)[1][0:3]
-    try:
-        gain = np.array(ca.Function("gain", [u], [ca.jacobian(tau, u)])(np.zeros(6)))
-        if np.all(np.isfinite(gain)):
-            return gain
-    except RuntimeError:
-        pass  # a conic solver in the step: no derivative, difference it
+    if not difference:
+        u = ca.MX.sym("u", 6)
+        tau = spec.step(x, u, p, STANDING_TIME_S)[1][0:3]
+        try:
+            gain = np.array(ca.Function("gain", [u], [ca.jacobian(tau, u)])(np.zeros(6)))
+            if np.all(np.isfinite(gain)):
+                return gain
+        except RuntimeError:
+            pass  # a solver plugin without derivatives: difference the step instead
 
     def torque(state: np.ndarray) -> np.ndarray:
         return np.array(spec.step(x, state, p, STANDING_TIME_S)[1]).ravel()[0:3]

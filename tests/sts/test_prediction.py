@@ -67,6 +67,14 @@ def test_pd_gain_is_gravity_compensation_plus_its_lqr_gain(pd_loop):
     np.testing.assert_allclose(pd_loop.gain, expected, rtol=1e-9, atol=1e-6)
 
 
+def test_qp_gain_by_differentiation_equals_a_difference_of_the_step(qp_loop):
+    from components.controller.qp_controller import qp_controller_spec
+
+    spec = qp_controller_spec(mass_kg=92.0, height_m=1.93)
+    difference = prediction.controller_gain(spec, difference=True)
+    np.testing.assert_allclose(qp_loop.gain, difference, rtol=1e-4, atol=1e-2)
+
+
 def test_qp_gain_is_a_stabilising_feedback_without_delay(qp_loop):
     closed = qp_loop.a + qp_loop.b @ qp_loop.gain
     assert np.max(np.linalg.eigvals(closed).real) < 0.0
