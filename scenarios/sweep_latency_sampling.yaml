@@ -30,11 +30,13 @@ axes:
 group:
   controller:
     # the whole component is swapped: its options repeat the subject's own body model that
-    # the base scenario gives the controller (92 kg, 1.93 m); the period axes apply on top
+    # the base scenario gives the controller (92 kg, 1.93 m), and for the PD the seated start
+    # its reference is planned from (the base body's knee angle, as in sts_pd.yaml); the
+    # period axes apply on top
     key: components.controller
     values:
       QP: {fmu: "builtin:qp_controller", options: {mass_kg: 92.0, height_m: 1.93}}
-      PD: {fmu: "builtin:pd_controller", options: {mass_kg: 92.0, height_m: 1.93}}
+      PD: {fmu: "builtin:pd_controller", options: {mass_kg: 92.0, height_m: 1.93, knee_angle_rad: 1.95}}
 metrics:
   stood_up: stood_up
   rise_time_s: rise_time_s
