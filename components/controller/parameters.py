@@ -135,6 +135,24 @@ def validity_code(p: ca.MX | ca.SX, table: tuple[Parameter, ...] = QP_PARAMETERS
     return code
 
 
+def parameter_checks(table: tuple[Parameter, ...] = QP_PARAMETERS) -> tuple[tuple[str, ca.Function], ...]:
+    """One FMU parameter check per bounded parameter: ``(message, p -> 1 if valid else 0)``.
+
+    The FMU evaluates them when initialisation ends and logs every failed rule by name
+    (``invalid parameters: seat_friction must be > 0``) before anything runs.
+    """
+    p = ca.SX.sym("p", len(table))
+    checks = []
+    for i, rule in enumerate(table):
+        if rule.lower == float("-inf") and rule.upper == float("inf"):
+            continue
+        ok = p[i] > rule.lower if rule.lower_strict else p[i] >= rule.lower
+        ok = ca.logic_and(ok, p[i] <= rule.upper)
+        checks.append((f"{rule.name} must be {rule.rule()}",
+                       ca.Function(f"check_{rule.name}", [p], [ca.if_else(ok, 1.0, 0.0)])))
+    return tuple(checks)
+
+
 def describe_error(code: int, table: tuple[Parameter, ...] = QP_PARAMETERS) -> str:
     """Message for a :func:`validity_code` value."""
     if code == 0:

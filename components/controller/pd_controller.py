@@ -49,7 +49,8 @@ import scipy.optimize
 
 from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
-from components.controller.parameters import TORQUE_LIMIT_PER_KG, Parameter, check_defaults, validity_code
+from components.controller.parameters import (
+    TORQUE_LIMIT_PER_KG, Parameter, check_defaults, parameter_checks, validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import controller_body
 from components.controller.references import minimum_jerk
@@ -514,6 +515,7 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         parameters=ports,
         states=STATES,
         sample_period_s=sample_period_s,
+        parameter_checks=parameter_checks(PD_PARAMETERS),
         description=(f"PD sit-to-stand baseline, LQR gains at standing (slowest pole "
                      f"{np.abs(poles.real).min():.1f} 1/s), internal model {model.params.mass_kg:g} kg{planned}"),
     )

@@ -7,10 +7,11 @@ A solve is accepted only if its solution is finite and satisfies every bound and
 tolerance; otherwise the last accepted torques are held, ``qp_status`` is 1 for that sample and
 ``qp_failures`` counts it. Nothing else ever leaves the controller.
 
-Invalid parameters (negative gains, friction <= 0, ...) make the output ``parameter_error`` NaN
-at the first sample, which the FMU evaluates in ``fmi2ExitInitializationMode``: initialisation
-fails with an FMI logger message naming ``parameter_error``; ``invalid_parameter_index`` says
-which parameter (1-based, in the order of ``QP_PARAMETERS``). Torques are zero meanwhile.
+Invalid parameters (negative gains, friction <= 0, ...) are refused when initialisation ends:
+the FMU's parameter checks log every broken rule by name (``invalid parameters: seat_friction
+must be > 0``) and ``fmi2ExitInitializationMode`` returns an error. The outputs
+``invalid_parameter_index`` (1-based, in the order of ``QP_PARAMETERS``) and
+``parameter_error`` (NaN when invalid) say the same for importers that only read outputs.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ import casadi as ca
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
-    PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_ports, validity_code)
+    PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks, parameter_ports,
+    validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_law import MEMORY, QpLaw
 from cosim.fmus.spec import FmuSpec, Port
@@ -210,6 +212,7 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         states=STATES,
         sample_period_s=sample_period_s,
         static_libraries=libraries,
+        parameter_checks=parameter_checks(QP_PARAMETERS),
         description=(f"Hierarchical QP sit-to-stand controller ({solver}), internal model "
                      f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"),
     )

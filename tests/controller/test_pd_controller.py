@@ -113,7 +113,7 @@ def test_pd_fmu_has_the_controller_ports_and_equals_casadi(pd_fmu, body, seated_
 
 def test_pd_bad_gain_scale_fails_initialisation(pd_fmu):
     component = FmuComponent(pd_fmu, "pd-bad")
-    with pytest.raises(ComponentError, match="parameter_error"):
+    with pytest.raises(ComponentError, match="invalid parameters: gain_scale must be"):
         component.setup(0.0, {"gain_scale": -1.0})
 
 

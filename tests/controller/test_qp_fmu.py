@@ -81,7 +81,7 @@ def test_generated_c_equals_the_casadi_step_in_closed_loop(qp_fmu, body, step, s
 @pytest.mark.parametrize("name, value", [("head_kp_per_s2", -1.0), ("posture_kd_per_s", -0.5),
                                          ("seat_friction", 0.0), ("foot_friction", -0.2)])
 def test_bad_parameters_fail_initialisation_with_a_message(qp_fmu, name, value):
-    with pytest.raises(ComponentError, match="parameter_error"):
+    with pytest.raises(ComponentError, match=f"invalid parameters: {name} must be"):
         start(qp_fmu, {name: value}, name=f"bad-{name}")
 
 
