@@ -46,6 +46,7 @@ import casadi as ca
 import control
 import numpy as np
 import scipy.optimize
+from threadpoolctl import threadpool_limits
 
 from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
@@ -439,12 +440,16 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     start = {p.name: p.default for p in PD_PARAMETERS}
     start.update(initial or {})
     z0 = np.array([start[name] for name in names] + [0.0])
-    result = scipy.optimize.minimize(
-        lambda v: float(cost_f(v)), z0, jac=lambda v: np.array(grad_f(v)).ravel(), method="SLSQP",
-        bounds=[bounds.get(name, (-20.0, 20.0)) for name in names] + [(-0.5, 0.2)],
-        constraints=[dict(type="ineq", fun=lambda v: np.array(cons_f(v)).ravel(),
-                          jac=lambda v: np.array(jac_f(v)))],
-        options=dict(maxiter=300, ftol=1e-9))
+    # One BLAS thread: multi-threaded BLAS sums in another order, SLSQP then ends a few ulps
+    # elsewhere, and the FMU built from the plan differs from one process to the next (a Dask
+    # worker runs single-threaded BLAS, the sweep driver not). The build must be reproducible.
+    with threadpool_limits(limits=1):
+        result = scipy.optimize.minimize(
+            lambda v: float(cost_f(v)), z0, jac=lambda v: np.array(grad_f(v)).ravel(), method="SLSQP",
+            bounds=[bounds.get(name, (-20.0, 20.0)) for name in names] + [(-0.5, 0.2)],
+            constraints=[dict(type="ineq", fun=lambda v: np.array(cons_f(v)).ravel(),
+                              jac=lambda v: np.array(jac_f(v)))],
+            options=dict(maxiter=300, ftol=1e-9))
     feasible = float(np.array(cons_f(result.x)).min()) > -1e-6
     return Plan({name: float(v) for name, v in zip(names, result.x)}, float(result.x[-1]),
                 bool(result.success and feasible))

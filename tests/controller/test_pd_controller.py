@@ -154,3 +154,20 @@ def test_cop_limiter_keeps_the_model_cop_in_the_foot_after_seat_off(body, seated
     assert checked > 30
     assert outside[1.0] == 0
     assert outside[0.0] > 0
+
+
+def test_the_planned_reference_is_the_same_whatever_the_blas_threads():
+    """The FMU must build the same in every process (sweep workers run single-threaded BLAS)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from components.controller.pd_controller import pd_controller_spec; "
+            "s = pd_controller_spec(mass_kg=92.0, height_m=1.93, knee_angle_rad=1.95); "
+            "print(repr([p.start for p in s.parameters]))")
+    outputs = set()
+    for threads in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
+        outputs.add(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                   check=True).stdout)
+    assert len(outputs) == 1
