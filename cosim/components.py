@@ -15,6 +15,8 @@ import atexit
 import ctypes
 import hashlib
 import importlib
+import json
+import os
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -262,15 +264,60 @@ def available(group: str) -> list[str]:
     return sorted({ep.name for ep in entry_points(group=group)})
 
 
+def _source_fingerprint(module_name: str) -> str:
+    """Hash of every source file of ``module_name``'s top-level package and of the builder.
+
+    What a project FMU is built from is Python and C source: if none of it changed, nor the
+    options, the FMU built last time is still the right one.
+    """
+    import casadi
+    import scipy
+
+    from . import fmus
+    from .fmus.builder import _compiler_version
+
+    top = importlib.import_module(module_name.split(".")[0])
+    roots = {Path(fmus.__file__).parent}
+    roots.update(Path(p) for p in getattr(top, "__path__", [Path(top.__file__).parent]))
+    digest = hashlib.sha256(" ".join((casadi.__version__, np.__version__, scipy.__version__,
+                                      _compiler_version())).encode())
+    for root in sorted(roots):
+        for path in sorted(root.rglob("*")):
+            if path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Path | None = None) -> Path:
-    """Build (or fetch from the cache) the project FMU registered as ``name``."""
+    """Build (or fetch from the cache) the project FMU registered as ``name``.
+
+    A second call with the same options and unchanged sources returns the cached FMU without
+    building its spec at all (a spec can be costly: code generation, a planned reference).
+    """
     ep = _entry_point("cosim.fmus", name)
     if ep is None:
         raise KeyError(name)
     from .fmus import default_fmu_dir
 
-    build = ep.load()
-    return Path(build(out_dir or default_fmu_dir(), **dict(options or {})))
+    out_dir = Path(out_dir or default_fmu_dir())
+    options = dict(options or {})
+    try:
+        key_text = json.dumps([name, ep.value, options, _source_fingerprint(ep.module)], sort_keys=True)
+    except (TypeError, ValueError):  # options that JSON cannot spell: no shortcut, just build
+        key_text = None
+    index = out_dir / "builtin-index" / f"{hashlib.sha256(key_text.encode()).hexdigest()[:24]}.json" if key_text else None
+    if index is not None and index.is_file():
+        cached = Path(json.loads(index.read_text())["fmu"])
+        if cached.is_file():
+            return cached
+    path = Path(ep.load()(out_dir, **options))
+    if index is not None:
+        index.parent.mkdir(parents=True, exist_ok=True)
+        tmp = index.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"fmu": str(path.resolve()), "name": name, "options": options}))
+        os.replace(tmp, index)
+    return path
 
 
 def native_class(reference: str) -> type[Component]:

@@ -61,3 +61,16 @@ def test_python_api_mirrors_the_cli(tmp_path):
     result = cosim.run(DEMO, overrides={"duration_s": 0.2})
     assert result.ok and len(result.frame) == 101
     assert result.frame["plant.position"].iloc[-1] > 0
+
+
+def test_a_builtin_fmu_is_found_again_without_rebuilding(tmp_path):
+    from cosim.components import builtin_fmu
+
+    first = builtin_fmu("demo_plant", {"mass_kg": 2.0}, tmp_path)
+    index = list((tmp_path / "builtin-index").glob("*.json"))
+    assert len(index) == 1 and json.loads(index[0].read_text())["fmu"] == str(first.resolve())
+    assert builtin_fmu("demo_plant", {"mass_kg": 2.0}, tmp_path) == first.resolve()
+    other = builtin_fmu("demo_plant", {"mass_kg": 3.0}, tmp_path)
+    assert other != first and len(list((tmp_path / "builtin-index").glob("*.json"))) == 2
+    first.unlink()  # a stale index entry is rebuilt, not trusted
+    assert builtin_fmu("demo_plant", {"mass_kg": 2.0}, tmp_path).is_file()
