@@ -90,8 +90,7 @@ class FmuComponent(Component):
         self._slave = None
         self._unzipped: str | None = None
         self._log: list[str] = []
-        notes = self.description.coSimulation
-        self.notes = "" if notes.canHandleVariableCommunicationStepSize else "fixed communication step only"
+        self.notes = "; ".join(_notes(self.description))
 
     @property
     def variables(self) -> Sequence[Variable]:
@@ -234,6 +233,19 @@ class FmuComponent(Component):
             shutil.rmtree(self._unzipped, ignore_errors=True)
             _EXTRACTED.discard(self._unzipped)
             self._unzipped = None
+
+
+def _notes(description) -> list[str]:
+    """What a user should know before running this FMU (shown by ``cosim info``)."""
+    notes = []
+    tool = description.generationTool or ""
+    if tool.lower().startswith("pythonfmu"):
+        # such an FMU runs Python code in the importer's process: its host needs that
+        # Python with the FMU's own dependencies installed
+        notes.append(f"{tool}: needs a Python host with its dependencies ({description.description or 'see the FMU'})")
+    if not description.coSimulation.canHandleVariableCommunicationStepSize:
+        notes.append("fixed communication step only")
+    return notes
 
 
 def _start(variable) -> Any:
