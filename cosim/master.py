@@ -27,7 +27,7 @@ import numpy as np
 from . import kernel as compiled
 from .component import ComponentError
 from .components import _STATUS, FmuComponent
-from .errors import RunError
+from .errors import RunError, ScenarioError
 from .links import Link
 from .recorder import Recorder
 from .system import System, derived_order
@@ -155,10 +155,9 @@ class Master:
                 values = np.zeros(len(out_names))
                 if out_names:
                     comp.get_real(np.array([comp.reference(v) for v in out_names], dtype=np.int64), values)
-            except ComponentError as exc:
-                raise RunError(str(exc)) from None
-            except (ValueError, TypeError) as exc:
-                raise RunError(f"component '{name}': setup failed: {exc}") from None
+            except (ComponentError, ValueError, TypeError) as exc:
+                # a component that refuses its set-up refuses what the scenario gave it
+                raise ScenarioError(system.source, f"components.{name}", f"set-up failed: {exc}") from None
             initial_outputs[name] = dict(zip(out_names, values.tolist()))
             layout_by_name[name] = (name, comp, in_names, out_names, [start_inputs[n] for n in in_names])
         self.initial_inputs = {name: dict(zip(item[2], item[4])) for name, item in layout_by_name.items()}

@@ -53,6 +53,8 @@ CASES = [
     ("order missing a component", GOOD + "algorithm: gauss-seidel\norder: [i]\n", "order", "each component once"),
     ("unknown algorithm", GOOD + "algorithm: newton\n", "algorithm", "jacobi"),
     ("component name not an identifier", GOOD.replace("  g: {", "  g-1: {").replace("to: g.u", "to: g-1.u"), "components", "not an identifier"),
+    ("parameter the FMU refuses", GOOD.replace('{fmu: "GAIN"}', '{fmu: "GAIN", parameters: {sample_period_s: -1.0}}'),
+     "components.g", "set-up failed"),
     ("not YAML", "step_s: [0.001\nduration_s: 1\n", "", "not valid YAML"),
     ("empty file", "", "", "empty"),
     ("a list, not a mapping", "- step_s: 0.001\n", "", "expected a mapping"),
