@@ -40,9 +40,13 @@ def export_osp(system: System, out_dir: Path) -> Path:
         if spec.saturation is not None:
             raise ScenarioError(source, f"links.{link.name}.saturation", "link impairments cannot be exported")
 
-    # libcosim applies initial values after its first transfer along the connections; our
-    # master's first step reads every linked input at its sender's initial output. Writing
-    # those outputs as the linked inputs' initial values makes both take the same first step.
+    # The linked inputs are written too, at their senders' initial outputs (what they read
+    # at the first step). libcosim (libcosimpy 0.0.6) sets all initial values in
+    # initialisation mode and then, still before fmi2ExitInitializationMode, sets every
+    # connected input (twice) to its sender's output as read in initialisation mode, which
+    # overwrites these: there an FMU must compute its outputs in initialisation mode (FMI 2.0
+    # initial unknowns) for its receivers to start as they do in our master. The values
+    # written here serve importers that pass nothing along connections before initialisation.
     from .master import Master
 
     master = Master(system)

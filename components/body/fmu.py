@@ -44,6 +44,8 @@ class StsBody(Fmi2Slave):
         if self.resources is not None and (Path(self.resources) / OPTIONS_FILE).exists():
             self.options = json.loads((Path(self.resources) / OPTIONS_FILE).read_text())
         self.plant = None
+        self._plant_parameters = None
+        self._initialising = False
         #: Torque inputs the importer has set (a value set during initialisation must stand).
         self._torques_set: set[str] = set()
         self._outputs = [0.0] * len(OUTPUTS)
@@ -62,17 +64,35 @@ class StsBody(Fmi2Slave):
             self.register_variable(kind(p.name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed, description=p.description))
 
-    def exit_initialization_mode(self):
+    def enter_initialization_mode(self):
+        self._initialising = True
+
+    def _initial_plant(self):
+        """The plant for the parameters as they stand, built again only when they changed.
+
+        In initialisation mode the outputs are initial unknowns (FMI 2.0): an importer may read
+        them before ``fmi2ExitInitializationMode``, e.g. to pass them along its connections to
+        the inputs of other FMUs still in initialisation, and must get the values the body
+        starts with, not placeholders.
+        """
         from components.body.plant import BodyPlant
 
         parameters = {p.name: getattr(self, p.name) for p in PARAMETERS}
-        self.plant = BodyPlant(parameters, start_time=getattr(self, "_start_time", 0.0), **self.options)
+        if self.plant is None or parameters != self._plant_parameters:
+            self.plant = BodyPlant(parameters, start_time=getattr(self, "_start_time", 0.0), **self.options)
+            self._plant_parameters = parameters
+            self._outputs = self.plant.outputs.tolist()
+        return self.plant
+
+    def exit_initialization_mode(self):
+        self._initialising = False
+        plant = self._initial_plant()
         # As in the native component: until the importer sets them, the torques hold the
         # posture; torques it set during initialisation (FMI 2.0 allows inputs there) stand.
-        for (name, _, _), tau in zip(INPUTS, self.plant.static_torques):
+        for (name, _, _), tau in zip(INPUTS, plant.static_torques):
             if name not in self._torques_set:
                 setattr(self, name, float(tau))
-        self._outputs = self.plant.outputs.tolist()
+        self._outputs = plant.outputs.tolist()
 
     def set_real(self, vrs, values):
         for vr in vrs:
@@ -82,7 +102,10 @@ class StsBody(Fmi2Slave):
     def get_real(self, vrs):
         # Reading the outputs is the common call, every step: one lookup per reference
         # instead of the generic type check and getter call.
-        index, outputs = self._output_index, self._outputs
+        index = self._output_index
+        if self._initialising and any(vr in index for vr in vrs):
+            self._initial_plant()
+        outputs = self._outputs
         try:
             return [outputs[index[vr]] for vr in vrs]
         except KeyError:

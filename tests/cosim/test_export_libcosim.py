@@ -65,3 +65,48 @@ def test_exported_demo_in_libcosim_equals_our_master(tmp_path, controller_period
 def test_export_refuses_link_impairments(tmp_path, capsys):
     assert main(["export", str(DEMO), "--out", str(tmp_path / "osp"), "--quiet"]) == 2
     assert "links.feedback.latency_s: link impairments cannot be exported" in capsys.readouterr().err
+
+
+STS = Path(__file__).resolve().parents[2] / "scenarios" / "sts_body_fmu.yaml"
+
+
+def test_exported_sit_to_stand_in_libcosim_equals_our_master(tmp_path):
+    """Body (pythonfmu, Exudyn), QP controller and force plate: 1 s, every Real port, 1e-9.
+
+    libcosim overwrites the linked inputs' initial values, in initialisation mode, with what
+    the senders report there; this agrees only because the body computes its outputs in
+    initialisation mode (the controller's first torques and the plate's steady-state filter
+    start from them). The two masters pass step start times that differ by an ulp at some
+    steps (t0 + n·h against integer nanoseconds), so they agree to rounding, not bit for bit.
+    """
+    pytest.importorskip("exudyn")  # the body FMU embeds Python and imports it
+    from fmpy import read_model_description
+
+    duration = 1.0
+    overrides = {"duration_s": duration, "record.period_s": 0.001}
+    assert main(["export", str(STS), "--out", str(tmp_path / "osp"), "--quiet"]
+                + [f"--set={k}={v}" for k, v in overrides.items()]) == 0
+    scenario, base = load_scenario(STS, overrides)
+    ours = run_scenario(scenario, base, str(STS)).frame
+    ports = {}
+    for comp in ("body", "controller", "plate"):
+        description = read_model_description(str(tmp_path / "osp" / f"{comp}.fmu"))
+        for v in description.modelVariables:
+            if v.type == "Real" and v.causality in ("input", "output"):
+                ports[(comp, v.name)] = v.causality
+    assert sum(1 for comp, _ in ports if comp == "plate") >= 10
+    theirs = libcosim_run(tmp_path / "osp", duration, 0.001, list(ports))
+    for (comp, var), causality in ports.items():
+        series = theirs[(comp, var)]
+        stride = int(round(scenario.period_of(comp) / 0.001))
+        # sample k is taken after the component's (k+1)-th step: an output then holds what
+        # the step published at t = (k+1)·period, an input what that step read at k·period
+        first = stride if causality == "output" else 0
+        mine = ours[f"{comp}.{var}"].to_numpy()[first::stride][: len(series)]
+        assert len(series) == round(duration / scenario.period_of(comp)), (comp, var)
+        np.testing.assert_allclose(series, mine, rtol=0, atol=1e-9, err_msg=f"{comp}.{var}")
+    # what went wrong while the body reported zeros in initialisation mode: the controller
+    # started from a zero posture (its initial torque, the body's first input, was wrong) and
+    # the plate's filter from no load
+    assert abs(theirs[("body", "tau_hip")][0] - ours["controller.tau_hip"].iloc[0]) < 1e-9
+    assert theirs[("plate", "force_y")][0] > 0.95 * 92.0 * 9.81
