@@ -50,6 +50,7 @@ def simulated(tmp_path_factory):
 @pytest.mark.slow
 def test_seat_off_and_wrench_of_a_simulated_rise(simulated):
     frame, q, trc, plate = simulated
+    body = SymbolicBody(BodyParameters.from_subject(MASS_KG, HEIGHT_M))
     t = frame["time"].to_numpy()
     released = t[np.argmax(frame["body.chair_contact"].to_numpy() < 0.5)]
     kinematic = analyze_recording(trc, MASS_KG)
@@ -57,8 +58,15 @@ def test_seat_off_and_wrench_of_a_simulated_rise(simulated):
     (rise,), (rise_chair,) = kinematic.rises, with_chair.rises
     print(f"seat-off: simulated {released:.2f} s, from the hip {rise.seat_off_s:.2f} s, "
           f"from the chair force {rise_chair.seat_off_s:.2f} s")
-    assert abs(rise.seat_off_s - released) < 0.08
-    assert abs(rise_chair.seat_off_s - released) < 0.03
+    assert abs(rise_chair.seat_off_s - released) <= 3.5 / RATE_HZ  # three samples of a threshold on a fading force
+    # From markers alone, seat-off is when the hip starts rising (10 % of its peak upward
+    # speed): never before the chair releases, and found where the simulated hip crosses it.
+    hip_y = np.array([body.position("hip", qk)[1] for qk in q])
+    hip_vy = np.gradient(hip_y, t)
+    after = t >= released
+    crossing = t[after][np.argmax(hip_vy[after] > 0.1 * hip_vy.max())]
+    assert rise.seat_off_s >= released - 0.02
+    assert abs(rise.seat_off_s - crossing) < 0.05
 
     assert np.degrees(np.sqrt(np.mean((kinematic.motion.q - q) ** 2, axis=0))).max() < 1.0
     contact = (frame[["body.ground_fx", "body.ground_fy", "body.ground_mz"]].to_numpy()
