@@ -80,6 +80,7 @@ typedef struct {
     double y_tmp[N_Y_ALLOC];
     double noise[N_W_ALLOC];
     ModelState scratch_state; /* validation buffer of fmi2DeSerializeFMUstate */
+    int quiet;                /* errors of a preview are not the importer's: not logged */
 } Instance;
 
 /* Evaluation slots. EVAL_SLOTS is how many evaluations of the generated code may run at
@@ -117,6 +118,7 @@ static void log_message(const Instance *m, fmi2Status status, const char *catego
     va_list args;
     size_t i, j = 0;
     if (m == NULL || m->cb == NULL || m->cb->logger == NULL) return;
+    if (m->quiet && status >= fmi2Error) return;
     if (status == fmi2OK && !m->logging_on) return;
     va_start(args, format);
     vsnprintf(text, sizeof(text), format, args);
@@ -309,6 +311,35 @@ static fmi2Status eval_parameter_checks(Instance *m) {
 static void draw_noise(Rng *g, double *noise) {
     int i;
     for (i = 0; i < N_W; ++i) noise[i] = rng_normal(g);
+}
+
+/* FMI 2.0 lets an importer read outputs in initialisation mode (the initial unknowns), and
+ * some pass them along their connections before initialisation ends. Compute them from the
+ * values set so far, exactly as fmi2ExitInitializationMode will; nothing is committed, and a
+ * failure is silent here (the exit reports it) and leaves the outputs as they were. */
+static void preview_outputs(Instance *m) {
+    ModelState *s = &m->st;
+    Rng preview;
+    double x_saved[N_X_ALLOC];
+    m->quiet = 1;
+#if N_CHECKS > 0
+    if (eval_parameter_checks(m) != fmi2OK) {
+        m->quiet = 0;
+        return;
+    }
+#endif
+    memcpy(x_saved, s->r + OFF_X, sizeof(double) * N_X);
+#if HAS_INITIAL_STATE
+    if (eval_initial_state(m) == fmi2OK)
+#endif
+    {
+        rng_seed(&preview, (int64_t)s->seed);
+        draw_noise(&preview, m->noise);
+        if (eval_step(m, s->t_start, m->noise, m->y_tmp) == fmi2OK)
+            memcpy(s->r + OFF_Y, m->y_tmp, sizeof(double) * N_Y);
+    }
+    memcpy(s->r + OFF_X, x_saved, sizeof(double) * N_X);
+    m->quiet = 0;
 }
 
 /* ------------------------------------------------------------------ helpers */
@@ -568,6 +599,14 @@ FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[
     Instance *m = (Instance *)c;
     size_t i;
     if (!check_call(m, "fmi2GetReal", M_ANY)) return fmi2Error;
+    if (m->st.mode == MODE_INITIALIZATION) {
+        for (i = 0; i < nvr; ++i) {
+            if (vr[i] >= OFF_Y && vr[i] < OFF_Y + N_Y) {
+                preview_outputs(m);
+                break;
+            }
+        }
+    }
     for (i = 0; i < nvr; ++i) {
         if (vr[i] >= N_REAL) {
             LOG_ERROR(m, "%s: fmi2GetReal: unknown Real value reference %u", MODEL_NAME,
