@@ -5,7 +5,7 @@ per-model header, the generic wrapper ``fmi2_wrapper.c`` and ``modelDescription.
 one ``gcc`` call and a zip. The result needs neither CasADi nor Python at run time.
 
 Builds are cached: the file name carries a hash of every input of the build (generated C,
-wrapper, model description, compiler and flags, linked libraries), and the GUID is derived
+wrapper, extra C sources, model description, compiler and flags, linked libraries), and the GUID is derived
 from the same hash. A second build of an unchanged spec returns the existing file without
 compiling.
 """
@@ -140,7 +140,22 @@ def _pool_size_flag(eval_slots: int) -> str:
     return f"-DCASADI_MAX_NUM_THREADS={max(eval_slots, 1)}"
 
 
-def _compile(build_dir: Path, library_paths: list[Path], output: Path, eval_slots: int) -> None:
+def _c_source_names(spec: FmuSpec, generated: dict[str, str]) -> list[str]:
+    names = []
+    reserved = set(generated) | {"fmi2_wrapper.c", "fmu_model.h", "exports.map"}
+    for name, text in spec.c_sources:
+        if not (isinstance(name, str) and re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.c", name)):
+            raise ValueError(f"{spec.model_name}: extra C source name {name!r} must be a plain *.c file name")
+        if name in reserved or name in names:
+            raise ValueError(f"{spec.model_name}: extra C source {name!r} clashes with another source")
+        if not isinstance(text, str):
+            raise ValueError(f"{spec.model_name}: extra C source {name!r} must be given as text")
+        names.append(name)
+    return names
+
+
+def _compile(build_dir: Path, library_paths: list[Path], output: Path, eval_slots: int,
+             extra_sources: tuple[str, ...] = ()) -> None:
     global _compilations
     command = [
         COMPILER,
@@ -151,6 +166,7 @@ def _compile(build_dir: Path, library_paths: list[Path], output: Path, eval_slot
         "-I.",
         "fmi2_wrapper.c",
         f"{CASADI_SOURCE_NAME}.c",
+        *extra_sources,
         *LINK_FLAGS,
         *[str(p) for p in library_paths],
         *SYSTEM_LIBRARIES,
@@ -217,9 +233,12 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
     layout = make_layout(spec)
     sources = generate_casadi_sources(spec)
     library_paths = _static_library_paths(spec)
+    extra_names = _c_source_names(spec, sources.files)
     wrapper = WRAPPER_TEMPLATE.read_bytes()
 
     parts = [(name, text.encode()) for name, text in sorted(sources.files.items())]
+    # Only present when used, so that the hash (and GUID) of other FMUs stays as it was.
+    parts += [(f"extra source {name}", text.encode()) for name, text in spec.c_sources]
     parts += [
         ("fmi2_wrapper.c", wrapper),
         ("modelDescription.xml", model_description_xml(spec, layout, _GUID_PLACEHOLDER)),
@@ -247,8 +266,10 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         (build_dir / "fmu_model.h").write_text(model_header(spec, layout, sources, guid))
         (build_dir / "fmi2_wrapper.c").write_bytes(wrapper)
         (build_dir / "exports.map").write_text(EXPORTS_MAP)
+        for name, text in spec.c_sources:
+            (build_dir / name).write_text(text)
         binary = build_dir / f"{spec.model_name}.so"
-        _compile(build_dir, library_paths, binary, sources.eval_slots)
+        _compile(build_dir, library_paths, binary, sources.eval_slots, tuple(extra_names))
         archive = build_dir / "model.fmu"
         with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as fmu:
             _add_to_zip(fmu, "modelDescription.xml", model_description_xml(spec, layout, guid))

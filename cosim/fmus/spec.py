@@ -51,6 +51,10 @@ class FmuSpec:
         Length of ``w``; adds the Integer parameter ``seed``.
     static_libraries : tuple of str
         Libraries shipped with the casadi wheel to link (e.g. ``"daqpstat"``).
+    c_sources : tuple of (str, str)
+        Extra C translation units ``(file name, text)`` compiled into the FMU with the same
+        flags, e.g. the implementation of a ``casadi.external`` function that ``step``
+        calls (the generated code only declares it). Part of the build hash.
     description : str
         FMI ``description``.
     parameter_checks : tuple of (str, casadi.Function)
@@ -81,3 +85,4 @@ class FmuSpec:
     extra: dict = field(default_factory=dict, compare=False, hash=False)
     sample_period_fixed: bool = False
     parameter_checks: tuple[tuple[str, casadi.Function], ...] = ()
+    c_sources: tuple[tuple[str, str], ...] = ()

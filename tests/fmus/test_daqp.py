@@ -189,3 +189,59 @@ def test_an_infeasible_qp_is_an_fmi_error(qp_fmu, slave_factory):
     with pytest.raises(FMICallException):
         slave.fmu.exitInitializationMode()
     assert "step function failed (return code" in slave.messages[-1]
+
+
+EXTERNAL_SOURCE = r"""
+#define casadi_real double
+#define casadi_int long long int
+static const casadi_int sp[3] = {1, 1, 1};
+int scaled(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem) {
+    (void)iw; (void)w; (void)mem;
+    res[0][0] = FACTOR * arg[0][0];
+    return 0;
+}
+casadi_int scaled_n_in(void) { return 1; }
+casadi_int scaled_n_out(void) { return 1; }
+const casadi_int *scaled_sparsity_in(casadi_int i) { (void)i; return sp; }
+const casadi_int *scaled_sparsity_out(casadi_int i) { (void)i; return sp; }
+"""
+
+
+def external_spec(tmp_path, factor: float) -> FmuSpec:
+    """A step calling a ``casadi.external`` whose C source the FMU compiles in (``c_sources``)."""
+    text = f"#define FACTOR {factor!r}\n" + EXTERNAL_SOURCE
+    (tmp_path / "scaled.c").write_text(text)
+    library = tmp_path / f"libscaled{len(list(tmp_path.glob('*.so')))}.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "scaled.c", "-o", library.name], cwd=tmp_path, check=True)
+    scaled = casadi.external("scaled", str(library))
+    x, u, t = casadi.MX.sym("x"), casadi.MX.sym("u"), casadi.MX.sym("t")
+    step = casadi.Function("ext_step", [x, u, casadi.MX.sym("p", 0), t], [x + scaled(u), x])
+    return FmuSpec(model_name="ext_block", step=step, inputs=(Port("u"),), outputs=(Port("y"),),
+                   states=(Port("s"),), sample_period_s=DT, c_sources=(("scaled.c", text),))
+
+
+def test_extra_c_sources_are_compiled_in_and_hashed(tmp_path, slave_factory):
+    spec = external_spec(tmp_path, 3.0)
+    path = build_fmu(spec, tmp_path / "fmus")
+    slave = slave_factory(path)
+    slave.initialize()
+    outputs = []
+    for n in range(3):
+        slave.set(u=1.0 + n)
+        slave.fmu.doStep(n * DT, DT)
+        outputs.append(slave.get("y")[0])
+    # y_k = x_k, x_{k+1} = x_k + 3 u_k
+    assert outputs == [0.0, 3.0, 9.0]
+    other = build_fmu(external_spec(tmp_path, 4.0), tmp_path / "fmus")
+    assert other != path
+    with pytest.raises(RuntimeError, match="scaled"):
+        build_fmu(dataclasses.replace(spec, c_sources=()), tmp_path / "bare")
+
+
+@pytest.mark.parametrize("sources, match", [((("../x.c", "int a;"),), "plain"),
+                                            ((("fmi2_wrapper.c", "int a;"),), "clashes"),
+                                            ((("a.c", "int a;"), ("a.c", "int b;")), "clashes")])
+def test_bad_extra_c_sources_are_refused(tmp_path, sources, match):
+    spec = dataclasses.replace(qp_spec(), c_sources=sources)
+    with pytest.raises(ValueError, match=match):
+        build_fmu(spec, tmp_path)
