@@ -1,11 +1,22 @@
 """The QP controller as a sampled step ``(x, u, p, t) -> (x_next, y)`` and its FMU.
 
 The step builds the QP of :mod:`components.controller.qp_law` from the measured joint state,
-solves it with a CasADi conic plugin (``daqp`` by default, generated to C and linked against the
-``libdaqpstat.a`` of the casadi wheel; ``qrqp`` needs no library) and outputs the joint torques.
+solves it and outputs the joint torques. Solvers:
+
+* ``daqp`` (default): daqp (the ``libdaqpstat.a`` of the casadi wheel) through the CasADi
+  external function of ``daqp_hot.c``: a workspace allocated once per memory slot, and a hot
+  start from the previous sample's working set, which the step carries in its state
+  (``qp_working_set``, an exact integer code, see :data:`WORKING_SET_INDEX`). The same C code
+  runs in Python (a shared library loaded with ``casadi.external``) and in the FMU (compiled in
+  as an extra C source), so both compute the same numbers.
+* ``daqp_conic``: CasADi's conic daqp plugin, solved cold every sample (set-up and working set
+  from scratch); ``daqp`` started from an empty working set computes exactly this.
+* ``qrqp``: CasADi's own active-set solver, no library.
+
 A solve is accepted only if its solution is finite and satisfies every bound and row to a
-tolerance; otherwise the last accepted torques are held, ``qp_status`` is 1 for that sample and
-``qp_failures`` counts it. Nothing else ever leaves the controller.
+tolerance; otherwise the last accepted torques are held, ``qp_status`` is 1 for that sample,
+``qp_failures`` counts it and the next sample starts cold. Nothing else ever leaves the
+controller.
 
 Invalid parameters (negative gains, friction <= 0, ...) are refused when initialisation ends:
 the FMU's parameter checks log every broken rule by name (``invalid parameters: seat_friction
@@ -16,6 +27,11 @@ must be > 0``) and ``fmi2ExitInitializationMode`` returns an error. The outputs
 
 from __future__ import annotations
 
+import hashlib
+import os
+import subprocess
+import tempfile
+from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
@@ -26,7 +42,7 @@ from components.controller.parameters import (
     PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks, parameter_ports,
     validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
-from components.controller.qp_law import MEMORY, QpLaw
+from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES, QpLaw
 from cosim.fmus.spec import FmuSpec, Port
 
 #: A solution may violate a bound or row by this much, relative to (1 + |bound|).
@@ -53,9 +69,22 @@ STATES = (
     Port("dq_ankle_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_knee_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_hip_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
+    Port("qp_working_set", "", 0.0,
+         "daqp working set of the last accepted solve: bits 2i (active) and 2i+1 (at lower bound) "
+         "of constraint i, bounds then rows; 0 = start cold"),
 )
 #: Index of the law's memory (``qp_law.MEMORY``) inside the state.
 MEMORY_OFFSET = 6
+#: Index of the working set inside the state (the hot start of the next sample's solve).
+WORKING_SET_INDEX = 17
+#: daqp's primal feasibility tolerance; its default lets rows be violated by ~1e-5 in their
+#: own units.
+DAQP_PRIMAL_TOLERANCE = 1e-10
+#: Name of the hot-started daqp external function and its C source.
+HOT_DAQP_NAME = "qp_daqp_hot"
+HOT_DAQP_SOURCE = Path(__file__).with_name("daqp_hot.c")
+SOLVERS = ("daqp", "daqp_conic", "qrqp")
+assert STATES[WORKING_SET_INDEX].name == "qp_working_set" and len(STATES) == WORKING_SET_INDEX + 1
 
 DIAGNOSTIC_OUTPUTS = (
     Port("seat_normal_force", "N", 0.0, "planned hip-chair normal force on the subject"),
@@ -75,13 +104,64 @@ DIAGNOSTIC_OUTPUTS = (
 )
 
 
+def hot_daqp_source() -> str:
+    """C text of the hot-started daqp external for the law's QP (8 variables, 17 rows)."""
+    header = (f"#define DAQP_HOT {HOT_DAQP_NAME}\n#define DAQP_HOT_NX {N_VARIABLES}\n"
+              f"#define DAQP_HOT_NA {N_ROWS}\n#define DAQP_HOT_PRIMAL_TOL {DAQP_PRIMAL_TOLERANCE!r}\n")
+    return header + HOT_DAQP_SOURCE.read_text()
+
+
+def _library_dir() -> Path:
+    configured = os.environ.get("STS_COSIM_LIB_DIR")
+    return Path(configured).expanduser() if configured else Path.home() / ".cache" / "sts-cosim" / "lib"
+
+
+@lru_cache(maxsize=1)
+def hot_daqp_library() -> Path:
+    """The external compiled to a shared library for CasADi in Python (cached by a hash).
+
+    Same compiler and floating-point flags as the FMU build, and the same ``libdaqpstat.a``,
+    so that Python evaluates bit for bit what the FMU computes; daqp's symbols stay local.
+    """
+    from cosim.fmus.builder import COMPILE_FLAGS, COMPILER, _compiler_version, casadi_dir
+
+    source = hot_daqp_source()
+    archive = casadi_dir() / "libdaqpstat.a"
+    flags = [f for f in COMPILE_FLAGS if not f.startswith("-fvisibility")]
+    command = [COMPILER, *flags, f"-I{casadi_dir() / 'include'}", "daqp_hot.c", str(archive),
+               "-Wl,--exclude-libs,ALL", "-Wl,-z,defs", "-lm", "-lpthread"]
+    digest = hashlib.sha256("\0".join([source, " ".join(command), _compiler_version()]).encode()
+                            + hashlib.sha256(archive.read_bytes()).digest()).hexdigest()[:16]
+    out_dir = _library_dir()
+    target = out_dir / f"lib{HOT_DAQP_NAME}-{digest}.so"
+    if target.is_file():
+        return target
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".daqp-hot-") as tmp:
+        (Path(tmp) / "daqp_hot.c").write_text(source)
+        result = subprocess.run([*command, "-o", "lib.so"], cwd=tmp, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"compiling {HOT_DAQP_SOURCE.name} failed:\n{result.stderr.strip()}")
+        os.replace(Path(tmp) / "lib.so", target)
+    return target
+
+
+def hot_daqp() -> ca.Function:
+    """``(h, g, a, lba, uba, lbx, ubx, ws) -> (x, lam_a, lam_x, ws, info)``, see ``daqp_hot.c``.
+
+    ``info`` = (daqp exit flag, iterations, mode: 0 cold, 1 hot start accepted, 2 hot start
+    rejected and solved cold).
+    """
+    return ca.external(HOT_DAQP_NAME, str(hot_daqp_library()))
+
+
 def _solver(law: QpLaw, name: str, options: dict | None):
+    """CasADi conic plugin ``name`` (``daqp`` or ``qrqp``) for the law's QP."""
     sample = law.problem.sparsity_out
     sparsity = {"h": sample(0), "a": sample(2)}
     opts = {"error_on_fail": False}
     if name == "daqp":
-        # The default primal tolerance lets rows be violated by ~1e-5 in their own units.
-        opts["daqp"] = {"primal_tol": 1e-10}
+        opts["daqp"] = {"primal_tol": DAQP_PRIMAL_TOLERANCE}
     if name == "qrqp":
         opts.update(print_iter=False, print_header=False, print_info=False)
     opts.update(options or {})
@@ -95,20 +175,21 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     ----------
     body : SymbolicBody
         The controller's internal body model.
-    solver : {"daqp", "qrqp"}
-        CasADi conic plugin.
+    solver : {"daqp", "daqp_conic", "qrqp"}
+        ``daqp``: hot-started daqp (:func:`hot_daqp`); the others: CasADi conic plugins.
     solver_options : dict, optional
-        Extra plugin options.
+        Extra plugin options (conic plugins only).
 
     Returns
     -------
     casadi.Function
-        ``x`` (17,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
+        ``x`` (18,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
         :data:`~components.controller.parameters.QP_PARAMETERS`, ``t`` s; ``y`` = torques (3,)
         N·m followed by :data:`DIAGNOSTIC_OUTPUTS`.
     """
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown QP solver {solver!r} (known: {', '.join(SOLVERS)})")
     law = QpLaw(body)
-    qp = _solver(law, solver, solver_options)
     x = ca.MX.sym("x", len(STATES))
     u = ca.MX.sym("u", 6)
     p = ca.MX.sym("p", len(QP_PARAMETERS))
@@ -130,7 +211,18 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     state_args = [time_s, memory]
 
     H, g, A, lba, uba, lbx, ubx = law.problem(q, dq, *state_args, p)
-    sol = qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
+    if solver == "daqp":
+        if solver_options:
+            raise ValueError("the hot-started daqp takes no solver options")
+        if (law.problem.size1_out(1), law.problem.size1_out(2)) != (N_VARIABLES, N_ROWS):
+            raise ValueError("the law's QP does not have the size daqp_hot.c is built for")
+        sol = dict(zip(("x", "lam_a", "lam_x", "ws", "info"),
+                       hot_daqp()(ca.densify(H), g, ca.densify(A), lba, uba, lbx, ubx, x[WORKING_SET_INDEX])))
+        working_set = sol["ws"]
+    else:
+        qp = _solver(law, "daqp" if solver == "daqp_conic" else solver, solver_options)
+        sol = qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
+        working_set = ca.MX(0.0)
     z = sol["x"]
     az = A @ z
     violation = ca.vertcat(lba - az, az - uba, lbx - z, z - ubx)
@@ -159,7 +251,8 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
         ca.if_else(releasing, 0.0, seated), seat_height,
         ca.if_else(releasing, ca.vertcat(time_s, head_y, q, head_vy, dq), memory[2:]),
     )
-    x_next = ca.vertcat(tau, failures + ca.if_else(ok, 0, 1), 1.0, start, memory_next)
+    x_next = ca.vertcat(tau, failures + ca.if_else(ok, 0, 1), 1.0, start, memory_next,
+                        ca.if_else(ok, working_set, 0.0))
 
     active = ca.sum1(ca.if_else(ca.fabs(sol["lam_a"]) > ACTIVE_MULTIPLIER, 1, 0)) + \
         ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
@@ -189,7 +282,8 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         Subject of the controller's internal model (build-time options).
     body : BodyParameters, optional
         Overrides ``mass_kg``/``height_m``/``table``.
-    solver : {"daqp", "qrqp"}
+    solver : {"daqp", "daqp_conic", "qrqp"}
+        See :func:`make_step`.
     sample_period_s : float
         Default sample period; the law does not depend on it, so any positive value works.
     parameters : dict, optional
@@ -202,7 +296,8 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     defaults.update({name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()})
     defaults.update(parameters or {})
     check_defaults(defaults)
-    libraries = ("daqpstat",) if solver == "daqp" else ()
+    libraries = ("daqpstat",) if solver in ("daqp", "daqp_conic") else ()
+    c_sources = (("daqp_hot.c", hot_daqp_source()),) if solver == "daqp" else ()
     return FmuSpec(
         model_name=model_name,
         step=make_step(model, solver),
@@ -212,6 +307,7 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         states=STATES,
         sample_period_s=sample_period_s,
         static_libraries=libraries,
+        c_sources=c_sources,
         parameter_checks=parameter_checks(QP_PARAMETERS),
         description=(f"Hierarchical QP sit-to-stand controller ({solver}), internal model "
                      f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"),

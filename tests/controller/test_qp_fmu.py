@@ -73,7 +73,7 @@ def test_generated_c_equals_the_casadi_step_in_closed_loop(qp_fmu, body, step, s
         for _ in range(5):
             s = np.array(plant(s, y_fmu[:3], anchor)[0]).ravel()
     component.terminate()
-    assert worst <= 1e-12
+    assert worst == 0.0  # the same C code (hot-started daqp included) on both sides
     assert seat_released, "the comparison should cover the seat release"
     assert y_fmu[outputs.index("qp_failures")] == 0
 

@@ -8,11 +8,39 @@ import pytest
 import qpsolvers
 
 from components.controller.parameters import PARAMETER_INDEX, VARIANT_PAPER, describe_error, validity_code
-from components.controller.qp_controller import _solver
+from components.controller.qp_controller import _solver, hot_daqp
 from components.controller.qp_law import MEMORY, N_VARIABLES
 
 RNG = np.random.default_rng(2026)
 ACTIVE = 1e-9
+
+
+class HotDaqp:
+    """The controller's hot-started daqp behind the call interface of a conic solver.
+
+    Each call starts from the working set the previous call ended with, as the controller's
+    step does from sample to sample (here the problems are unrelated, which is harder).
+    """
+
+    def __init__(self):
+        self.function = hot_daqp()
+        self.working_set = 0.0
+        self._stats = {}
+
+    def __call__(self, h, g, a, lba, uba, lbx, ubx):
+        x, lam_a, lam_x, ws, info = self.function(h, g, a, lba, uba, lbx, ubx, self.working_set)
+        self.working_set = float(ws)
+        status = int(info[0])
+        self._stats = {"success": status == 1, "return_status": status, "mode": int(info[2])}
+        return {"x": x, "lam_a": lam_a, "lam_x": lam_x}
+
+    def stats(self):
+        return self._stats
+
+
+def daqp_solver(law):
+    """The solver the controller uses by default."""
+    return HotDaqp()
 
 
 def memory(body, q, seated, seat_gap=0.0, seat_off_time=0.0):
@@ -60,7 +88,7 @@ def test_unconstrained_qp_is_the_dynamically_consistent_pseudo_inverse(body, law
     # The exact pseudo-inverse: the head task's fade-out near upright switched off.
     exact = dict(head_singular_m_per_rad=0.0)
     p = parameters(variant=VARIANT_PAPER, **exact) if variant == "paper" else parameters(strict_after_seat_off=1.0, **exact)
-    solver = _solver(law, "daqp", None)
+    solver = daqp_solver(law)
     checked = 0
     for _ in range(800):
         q, dq = random_state()
@@ -123,9 +151,14 @@ def _refined_on_active_set(H, g, G, h, A_eq, b_eq, x):
 
 
 def test_daqp_agrees_with_quadprog_on_random_feasible_states(body, law, parameters):
-    """1,000 states whose hard constraints are satisfiable (every slack zero in the reference)."""
-    solver = _solver(law, "daqp", None)
-    worst, feasible, tried = 0.0, 0, 0
+    """1,000 states whose hard constraints are satisfiable (every slack zero in the reference).
+
+    The hot-started daqp (from the previous, unrelated state's working set) against quadprog,
+    and against CasADi's conic daqp (cold) to 1e-9.
+    """
+    solver = daqp_solver(law)
+    conic = _solver(law, "daqp", None)
+    worst, worst_cold, feasible, tried = 0.0, 0.0, 0, 0
     while feasible < 1000:
         tried += 1
         assert tried < 4000, f"only {feasible} feasible states in {tried}"
@@ -143,11 +176,15 @@ def test_daqp_agrees_with_quadprog_on_random_feasible_states(body, law, paramete
         assert solver.stats()["success"], f"daqp failed at state {tried}: {solver.stats()['return_status']}"
         scale = np.maximum(1.0, np.abs(reference))
         worst = max(worst, float(np.max(np.abs(sol["x"] - reference) / scale)))
+        cold = np.array(conic(h=problem[0], g=problem[1], a=problem[2], lba=problem[3], uba=problem[4],
+                              lbx=problem[5], ubx=problem[6])["x"]).ravel()
+        worst_cold = max(worst_cold, float(np.max(np.abs(sol["x"] - cold) / np.maximum(1.0, np.abs(cold)))))
     assert worst <= 1e-6
+    assert worst_cold <= 1e-9
 
 
 def test_planned_contact_forces_satisfy_signorini_and_the_cone(body, law, parameters):
-    solver = _solver(law, "daqp", None)
+    solver = daqp_solver(law)
     for variant in (0.0, VARIANT_PAPER):
         p = parameters(variant=variant)
         mu = p[PARAMETER_INDEX["seat_friction"]]
@@ -164,7 +201,7 @@ def test_planned_contact_forces_satisfy_signorini_and_the_cone(body, law, parame
 def test_torques_are_the_inverse_dynamics_of_the_plan(body, law, parameters, seated_q):
     """τ = M q̈ + N − G − Jcᵀλ with the planned q̈ and seat force."""
     p = parameters()
-    solver = _solver(law, "daqp", None)
+    solver = daqp_solver(law)
     dq = np.array([0.1, -0.2, -0.5])
     _, sol = solve(law, solver, seated_q, dq, 0.5, memory(body, seated_q, 1.0), p)
     tau, force = (np.array(v).ravel() for v in law.torques(seated_q, dq, sol["x"], p))
@@ -177,7 +214,7 @@ def test_torques_are_the_inverse_dynamics_of_the_plan(body, law, parameters, sea
 
 def test_law_behaves_at_singular_task_jacobians(body, law, parameters):
     """Upright standing at rest: the head-height Jacobian vanishes; the QP stays well posed."""
-    solver = _solver(law, "daqp", None)
+    solver = daqp_solver(law)
     q = np.zeros(3)
     for variant in (0.0, VARIANT_PAPER):
         p = parameters(variant=variant)
@@ -242,7 +279,7 @@ def test_seat_carries_the_weight_the_feet_cannot_until_the_com_is_over_the_foot(
     and the minimum-seat-force term may empty the seat.
     """
     rng = np.random.default_rng(11)
-    solver = _solver(law, "daqp", None)
+    solver = daqp_solver(law)
     p = parameters()
     params = body.params
     release_x = (params.heel_x_m + p[PARAMETER_INDEX["cop_margin_m"]]
