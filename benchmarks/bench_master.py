@@ -5,7 +5,9 @@ with the compiled kernel it uses for FMU-only systems (``cosim.kernel``), vs a n
 ``FMU2Slave`` (``setReal``/``doStep``/``getReal`` with Python lists) vs libcosim (through
 libcosimpy, no observer) on the very same FMUs and step. Each tiny FMU is a sampled gain
 ``y = k u`` built with our builder, so component time is negligible and what is measured is
-the master. Run: ``python benchmarks/bench_master.py [--steps N] [--repeats R]``.
+the master. A second table does the same for one tiny *native* (Python) gain between two
+FMUs: the kernel steps it through a ctypes callback, the Python loop calls it directly.
+Run: ``python benchmarks/bench_master.py [--steps N] [--repeats R]``.
 """
 
 from __future__ import annotations
@@ -19,12 +21,60 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import print_table, repeat  # noqa: E402
 
+import numpy as np
+
+from cosim.component import Component, Variable
 from cosim.fmus import build_fmu
 from cosim.fmus.library import gain_spec
 from cosim.run import run_scenario
 from cosim.scenario import validate
 
 STEP_S = 1e-3
+
+
+class NativeGain(Component):
+    """``y = u`` as a native component: its step costs next to nothing, as the tiny FMUs'."""
+
+    kind = "native Python"
+
+    def __init__(self):
+        self._values = np.zeros(2)
+
+    @property
+    def variables(self):
+        return [Variable("u", "input"), Variable("y", "output")]
+
+    def setup(self, start_time, parameters):
+        pass
+
+    def set_real(self, references, values):
+        self._values[references] = values
+
+    def get_real(self, references, out):
+        out[:] = self._values[references]
+
+    def do_step(self, time, step):
+        self._values[1] = self._values[0]
+
+
+def native_scenario(fmu: Path, steps: int) -> dict:
+    """FMU -> native gain -> FMU."""
+    return {"step_s": STEP_S, "duration_s": steps * STEP_S,
+            "components": {"a": {"fmu": str(fmu), "inputs": {"u": 1.0}}, "n": {"native": "bench_master:NativeGain"},
+                           "b": {"fmu": str(fmu)}},
+            "links": {"an": {"from": "a.y", "to": "n.u"}, "nb": {"from": "n.y", "to": "b.u"}},
+            "record": {"period_s": 0.1, "signals": ["b.y"]}}
+
+
+def ours_native(fmu: Path, steps: int, kernel: bool) -> float:
+    import cosim.master
+
+    saved, cosim.master.USE_KERNEL = cosim.master.USE_KERNEL, kernel
+    try:
+        scenario = validate(native_scenario(fmu, steps), "bench")
+        return run_scenario(scenario, fmu.parent, "bench").info["stepping_s"]
+    finally:
+        cosim.master.USE_KERNEL = saved
 
 
 def chain_scenario(fmu: Path, count: int, steps: int) -> dict:
@@ -134,6 +184,17 @@ def main() -> None:
         f"master overhead per macro step (µs, median ± half IQR of {args.repeats} runs of {args.steps} steps)",
         ["FMUs", "ours Python", "ours kernel", "fmpy loop", "libcosim",
          "Python/kernel", "fmpy/kernel", "libcosim/kernel"], rows, args.json,
+    )
+    native = {}
+    for label, kernel in (("Python loop", False), ("kernel + callback", True)):
+        ours_native(fmu, 10, kernel)
+        median, spread = repeat(lambda: ours_native(fmu, args.steps, kernel), args.repeats)
+        native[label] = (median / args.steps * 1e6, spread / args.steps * 1e6)
+    print_table(
+        f"FMU -> native gain -> FMU, per macro step (µs, median ± half IQR of {args.repeats} runs)",
+        ["loop", "µs per step", "ratio to the kernel"],
+        [[label, f"{m:.2f} ± {sp:.2f}", f"{m / native['kernel + callback'][0]:.2f}"] for label, (m, sp) in native.items()],
+        args.json.with_name("master_native.json"),
     )
     shutil.rmtree(build_dir, ignore_errors=True)
 

@@ -1,7 +1,8 @@
 """The co-simulation master: fixed-step, multi-rate exchange between components over links.
 
-Time is a grid of base steps ``t_n = start + n·h``. A component of period ``P = k·h`` steps at
-every ``n`` divisible by ``k``, over ``[t_n, t_n + P)``.
+Time is a grid of base steps ``t_n = start + n·h`` (counted in integer nanoseconds when start
+and step are whole nanoseconds, see :mod:`cosim.timegrid`). A component of period ``P = k·h``
+steps at every ``n`` divisible by ``k``, over ``[t_n, t_n + P)``.
 
 - **Jacobi** (default): every component due at ``t_n`` reads inputs computed from outputs
   *published* at ``t_n``; the outputs of a step become visible when the step ends, at
@@ -31,6 +32,7 @@ from .errors import RunError, ScenarioError
 from .links import Link
 from .recorder import Recorder
 from .system import System, derived_order
+from .timegrid import TimeGrid
 
 #: Whether :meth:`Master.run` uses the compiled kernel for eligible systems (see
 #: :mod:`cosim.kernel`); ``Master(..., kernel=...)`` overrides it per master.
@@ -105,7 +107,8 @@ class Master:
     ----------
     system : System
     profile : bool
-        Time each component's steps (``stats.component_s``); always the Python loop.
+        Time each component's communication steps (``stats.component_s``: inputs in, step,
+        outputs out), in whichever loop runs.
     kernel : bool or None
         Whether an eligible system runs in the compiled kernel (:mod:`cosim.kernel`);
         None follows the module switch :data:`USE_KERNEL`. Both loops give bit-identical
@@ -168,6 +171,7 @@ class Master:
         """Set up, step and record. Returns ``(frame, stats)``; raises :class:`RunError`."""
         scenario, system = self.scenario, self.system
         h, t0 = scenario.step_s, scenario.start_s
+        self.grid = grid = TimeGrid(t0, h)
         total_steps = int(round(scenario.duration_s / h))
         start_clock = wallclock.perf_counter()
 
@@ -189,7 +193,7 @@ class Master:
             out_refs = np.array([comp.reference(v) for v in out_names], dtype=np.int64)
             k = int(round(scenario.period_of(name) / h))
             slot = _Slot(
-                name=name, period_steps=k, period_s=k * h, in_names=in_names, out_names=out_names,
+                name=name, period_steps=k, period_s=grid.period(k), in_names=in_names, out_names=out_names,
                 inputs=ins, outputs=outs,
                 write=comp.real_writer(in_refs, inputs[ins]) if in_names else _nothing,
                 read=comp.real_reader(out_refs, scratch[outs]) if out_names else _nothing,
@@ -252,7 +256,7 @@ class Master:
         recorder = Recorder(names, total_steps // record_every + 1)
         row = np.zeros(len(names))
 
-        kernel = None if self.profile else self._kernel_for(
+        kernel = self._kernel_for(
             order, impaired, total_steps, jacobi, single_rate, record_every,
             (out_cols, out_idx, in_cols, in_idx), recorder, pending, scratch)
         self.used_kernel = kernel is not None
@@ -262,11 +266,16 @@ class Master:
         profile = self.profile
         clock = wallclock.perf_counter
 
-        def advance(slot: _Slot, t: float) -> None:
-            """One communication step of one component: inputs in, step, outputs out."""
+        time_of = grid.time
+
+        def advance(slot: _Slot, n: int, t: float) -> None:
+            """One communication step of one component: inputs in, step, outputs out.
+
+            The step size is ``t_{n+k} - t_n``, so that ``t + step`` is the next grid point.
+            """
             started = clock() if profile else 0.0
             slot.write()
-            slot.step(t, slot.period_s)
+            slot.step(t, time_of(n + slot.period_steps) - t)
             slot.read()
             if profile:
                 component_time[slot.name] += clock() - started
@@ -275,10 +284,13 @@ class Master:
         n = 0
         if kernel is not None:
             self._run_kernel(kernel, order, progress, total_steps, report_every, jacobi, recorder)
-            return self._finish(clock() - stepping_start, component_time, total_steps, recorder)
+            stepping_s = clock() - stepping_start
+            if profile:
+                component_time = {slot.name: float(kernel.component_s[i]) for i, slot in enumerate(order)}
+            return self._finish(stepping_s, component_time, total_steps, recorder)
         try:
             for n in range(total_steps + 1):
-                t = t0 + n * h
+                t = time_of(n)
                 if jacobi and n:
                     if single_rate:
                         published[:] = scratch
@@ -300,7 +312,7 @@ class Master:
                         for slot in order:
                             if n % slot.period_steps:
                                 continue
-                            advance(slot, t)
+                            advance(slot, n, t)
                             if not single_rate:
                                 pending[slot.outputs] = scratch[slot.outputs]
                                 slot.pending_step = n + slot.period_steps
@@ -314,7 +326,7 @@ class Master:
                             inputs[dst_index] = link.transfer(n, published[src_index])
                         if last or n % slot.period_steps:
                             continue
-                        advance(slot, t)
+                        advance(slot, n, t)
                         self._check_finite(slot, scratch, t + slot.period_s)
                         published[slot.outputs] = scratch[slot.outputs]
                 if recording:
@@ -339,15 +351,13 @@ class Master:
                     recorder, pending, scratch):
         """A :class:`cosim.kernel.KernelRun` for this run, or None when the system is not eligible.
 
-        Eligible: the kernel is enabled, every component is an :class:`FmuComponent`, and
-        every link that is not ideal has a latency and no other impairment (no jitter, loss,
-        noise, saturation or quantisation); those are the links the kernel reproduces
-        exactly without random draws.
+        Eligible: the kernel is enabled and every link that is not ideal has a latency and no
+        other impairment (no jitter, loss, noise, saturation or quantisation); those are the
+        links the kernel reproduces exactly without random draws. FMUs are called from C;
+        any other component is stepped by a callback doing what the Python loop does.
         """
         enabled = USE_KERNEL if self.kernel is None else self.kernel
         if not enabled or not order:
-            return None
-        if not all(type(slot.component) is FmuComponent for slot in order):
             return None
         for link, _, _ in impaired:
             if (link.noise_std or link.quantization or link.saturation is not None or link.loss_probability
@@ -359,7 +369,8 @@ class Master:
         n_in, n_out = len(self.inputs), len(self.published)
         in_vr, out_vr = np.zeros(n_in, np.uint32), np.zeros(n_out, np.uint32)
         for slot in order:
-            in_vr[slot.inputs], out_vr[slot.outputs] = slot.in_vr, slot.out_vr
+            if self._is_fmu(slot):
+                in_vr[slot.inputs], out_vr[slot.outputs] = slot.in_vr, slot.out_vr
         try:
             return self._kernel_run(library, order, in_vr, out_vr, total_steps, jacobi, single_rate,
                                     record_every, recorded, recorder, pending, scratch)
@@ -370,6 +381,7 @@ class Master:
                     recorded, recorder, pending, scratch):
         """The kernel's view of this run's slots, links, buffers and recorder table."""
         out_cols, out_idx, in_cols, in_idx = recorded
+        natives = [None if self._is_fmu(slot) else self._native_step(slot) for slot in order]
         return compiled.KernelRun(
             library, [slot.component for slot in order], in_vr, out_vr,
             [slot.inputs for slot in order], [slot.outputs for slot in order],
@@ -378,9 +390,25 @@ class Master:
             [[(link.timing.delay_steps, src, dst, link._held.copy()) for link, src, dst in slot.impaired]
              for slot in order],
             {"inputs": self.inputs, "published": self.published, "scratch": scratch, "pending": pending},
-            self.scenario.start_s, self.scenario.step_s, total_steps, jacobi, single_rate, record_every,
-            out_cols, out_idx, in_cols, in_idx, recorder._data,
+            self.grid, total_steps, jacobi, single_rate, record_every,
+            out_cols, out_idx, in_cols, in_idx, recorder._data, natives=natives, profile=self.profile,
         )
+
+    @staticmethod
+    def _is_fmu(slot: _Slot) -> bool:
+        """Whether the kernel calls this component's FMI functions itself."""
+        return type(slot.component) is FmuComponent
+
+    @staticmethod
+    def _native_step(slot: _Slot) -> Callable[[float, float], None]:
+        """One communication step of a native component, as the Python loop does it."""
+        write, step, read = slot.write, slot.step, slot.read
+
+        def communicate(t: float, period: float) -> None:
+            write()
+            step(t, period)
+            read()
+        return communicate
 
     def _run_kernel(self, kernel, order, progress, total_steps, report_every, jacobi, recorder) -> None:
         """Step the whole run in the kernel, in chunks between progress reports.
@@ -389,7 +417,6 @@ class Master:
         Python loop formats it) and on outputs that need the exact finiteness check (run
         here; the kernel resumes where it stopped when they pass).
         """
-        t0, h = self.scenario.start_s, self.scenario.step_s
         begin = 0
         while begin <= total_steps:
             end = total_steps if progress is None else min(total_steps, (begin // report_every + 1) * report_every)
@@ -401,9 +428,14 @@ class Master:
                 if code == compiled.DONE:
                     break
                 step, index, call, status = kernel.stop
-                t = t0 + step * h
+                t = self.grid.time(step)
                 slot = order[index] if index >= 0 else None
                 if code == compiled.FAILED:
+                    error, kernel.native_error = kernel.native_error, None
+                    if isinstance(error, ComponentError):
+                        raise RunError(str(error)) from None
+                    if error is not None:
+                        raise error
                     raise RunError(self._kernel_error(slot, call, status, t)) from None
                 if jacobi:
                     if not math.isfinite(self._scratch.sum()):

@@ -1,11 +1,12 @@
-"""A compiled stepping loop for systems made only of FMUs.
+"""A compiled stepping loop for the master.
 
 The master's loop costs a few Python calls per component and step (three bound ctypes calls
 plus NumPy slicing), which dominates when the FMUs themselves are cheap. ``kernel.c`` runs
 the same loop in C, calling the FMUs' ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal``
-directly on the master's own NumPy buffers. :class:`cosim.master.Master` uses it when a
-system is eligible (see :func:`cosim.master.Master.run`); both paths give bit-identical
-frames and error messages.
+directly on the master's own NumPy buffers; a native (Python) component is stepped through
+one ctypes callback per communication step, which does what the Python loop does for it.
+:class:`cosim.master.Master` uses it when a system is eligible (see
+:func:`cosim.master.Master.run`); both paths give bit-identical frames and error messages.
 
 The C file is compiled at first use with the system's C compiler (``$STS_COSIM_CC``, default
 ``gcc``) into the FMU cache directory, named by a hash of its source and flags, and loaded
@@ -55,6 +56,7 @@ class _System(ctypes.Structure):
         ("n_out", ctypes.c_int64),
         ("inputs", _F64P), ("published", _F64P), ("scratch", _F64P), ("pending", _F64P),
         ("t0", ctypes.c_double), ("h", ctypes.c_double),
+        ("t0_ns", ctypes.c_int64), ("h_ns", ctypes.c_int64),
         ("total_steps", ctypes.c_int64), ("jacobi", ctypes.c_int64), ("single_rate", ctypes.c_int64),
         ("record_every", ctypes.c_int64), ("n_cols", ctypes.c_int64),
         ("n_out_cols", ctypes.c_int64), ("n_in_cols", ctypes.c_int64),
@@ -62,11 +64,17 @@ class _System(ctypes.Structure):
         ("table", _F64P), ("rows_done", ctypes.c_int64),
         ("stop_step", ctypes.c_int64), ("stop_comp", ctypes.c_int64),
         ("fail_call", ctypes.c_int64), ("fail_status", ctypes.c_int64),
+        ("native", _I64P), ("profile", ctypes.c_int64), ("component_s", _F64P),
     ]
+
+
+#: ``int step(index, t, period)`` of a native component, called from the kernel.
+NATIVE_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_int64, ctypes.c_double, ctypes.c_double)
 
 
 _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
+_holding_gil: ctypes.PyDLL | None = None
 _unavailable = False
 
 
@@ -111,10 +119,29 @@ def load() -> ctypes.CDLL | None:
             _unavailable = True
             warnings.warn(f"cosim kernel unavailable, using the Python loop: {exc}", stacklevel=2)
             return None
-        library.cosim_kernel_run.argtypes = [ctypes.POINTER(_System), ctypes.c_int64, ctypes.c_int64, ctypes.c_int64]
-        library.cosim_kernel_run.restype = ctypes.c_int
+        _declare(library)
         _library = library
         return library
+
+
+def _declare(library) -> None:
+    library.cosim_kernel_run.argtypes = [ctypes.POINTER(_System), ctypes.c_int64, ctypes.c_int64, ctypes.c_int64]
+    library.cosim_kernel_run.restype = ctypes.c_int
+
+
+def holding_gil(library: ctypes.CDLL) -> ctypes.PyDLL:
+    """The same library, called without releasing the GIL.
+
+    Used when native components are stepped by callbacks: each callback needs the GIL, and
+    re-acquiring it on every call costs more than the kernel saves.
+    """
+    global _holding_gil
+    with _lock:
+        if _holding_gil is None:
+            pydll = ctypes.PyDLL(library._name)
+            _declare(pydll)
+            _holding_gil = pydll
+        return _holding_gil
 
 
 def _ints(values) -> np.ndarray:
@@ -132,8 +159,8 @@ class KernelRun:
     ----------
     library : ctypes.CDLL
         From :func:`load`.
-    components : list of FmuComponent
-        In stepping order, set up.
+    components : list of FmuComponent or None
+        In stepping order, set up; None for a native component.
     in_vr, out_vr : (n_in,), (n_out,) uint32
         Value reference of each global input and output.
     in_slices, out_slices : list of slice
@@ -146,7 +173,7 @@ class KernelRun:
         Latency-only links per component, in transfer order.
     buffers : dict
         The master's ``inputs``, ``published``, ``scratch`` and ``pending`` arrays.
-    t0, h : float
+    grid : cosim.timegrid.TimeGrid
     total_steps : int
     jacobi, single_rate : bool
     record_every : int
@@ -154,12 +181,23 @@ class KernelRun:
         Recorded columns and the global indices they are sampled from.
     table : (rows, 1 + n_cols) float64
         The recorder's table, filled in place.
+    natives : list of callable or None
+        Per component, ``step(t, period)`` of a native component (inputs in, step, outputs
+        out on the master's buffers), None for an FMU. An exception it raises stops the
+        kernel (FAILED) and is kept in :attr:`native_error`.
+    profile : bool
+        Accumulate each component's seconds in :attr:`component_s`.
     """
 
     def __init__(self, library, components, in_vr, out_vr, in_slices, out_slices, period_steps, period_s,
-                 gathers, links, buffers, t0, h, total_steps, jacobi, single_rate, record_every,
-                 out_cols, out_idx, in_cols, in_idx, table):
+                 gathers, links, buffers, grid, total_steps, jacobi, single_rate, record_every,
+                 out_cols, out_idx, in_cols, in_idx, table, natives=None, profile=False):
+        natives = list(natives) if natives is not None else [None] * len(components)
+        if any(natives):
+            library = holding_gil(library)
         self._run = library.cosim_kernel_run
+        #: The exception a native component's step raised, if the kernel stopped on one.
+        self.native_error: BaseException | None = None
         keep = []  # every array the struct points into must outlive the run
 
         def ints(values):
@@ -181,12 +219,28 @@ class KernelRun:
         def raw(component, name):
             return ctypes.cast(component._raw[name], ctypes.c_void_p).value
 
+        def native_step(index: int, t: float, period: float) -> int:
+            try:
+                natives[index](t, period)
+            except BaseException as exc:  # noqa: BLE001 - handed back to Python after the kernel returns
+                self.native_error = exc
+                return 1
+            return 0
+
+        self._native_step = NATIVE_STEP(native_step)
+        callback = ctypes.cast(self._native_step, ctypes.c_void_p).value
+        fmus = [None if native else c for c, native in zip(components, natives)]
         s = _System()
         s.n_comp = len(components)
-        s.handle = pointers([c._component for c in components])
-        s.set_real = pointers([raw(c, "fmi2SetReal") for c in components])
-        s.get_real = pointers([raw(c, "fmi2GetReal") for c in components])
-        s.do_step = pointers([raw(c, "fmi2DoStep") for c in components])
+        s.handle = pointers([c._component if c else None for c in fmus])
+        s.set_real = pointers([raw(c, "fmi2SetReal") if c else None for c in fmus])
+        s.get_real = pointers([raw(c, "fmi2GetReal") if c else None for c in fmus])
+        s.do_step = pointers([raw(c, "fmi2DoStep") if c else callback for c in fmus])
+        s.native = ints([1 if native else 0 for native in natives])
+        s.profile = int(bool(profile))
+        #: Seconds inside each component's communication steps (when profiling).
+        self.component_s = np.zeros(max(1, len(components)))
+        s.component_s = floats(self.component_s)
         self._in_vr = np.ascontiguousarray(in_vr, dtype=np.uint32).reshape(-1)
         self._out_vr = np.ascontiguousarray(out_vr, dtype=np.uint32).reshape(-1)
         keep += [self._in_vr, self._out_vr]
@@ -230,7 +284,8 @@ class KernelRun:
             array = buffers[name]
             # a zero-length array may have no storage of its own: give C a valid pointer
             setattr(s, name, floats(array) if array.size else floats(np.zeros(1)))
-        s.t0, s.h = float(t0), float(h)
+        s.t0, s.h = grid.start_s, grid.step_s
+        s.t0_ns, s.h_ns = grid.nanoseconds or (0, 0)
         s.total_steps, s.jacobi, s.single_rate = int(total_steps), int(jacobi), int(single_rate)
         s.record_every, s.n_cols = int(record_every), table.shape[1] - 1
         s.n_out_cols, s.n_in_cols = len(out_cols), len(in_cols)

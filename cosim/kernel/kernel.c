@@ -1,8 +1,10 @@
 /*
- * The master's stepping loop for systems made only of FMI 2.0 CS FMUs.
+ * The master's stepping loop.
  *
  * This is the loop of cosim/master.py (Master.run) with the per-component Python calls
- * replaced by direct calls of the FMUs' fmi2SetReal / fmi2DoStep / fmi2GetReal. It works on
+ * replaced by direct calls of the FMUs' fmi2SetReal / fmi2DoStep / fmi2GetReal. Components
+ * that are not FMUs (native Python components) are stepped through one callback each, which
+ * does in Python what the loop would (inputs in, step, outputs out). It works on
  * the very buffers the Python loop uses (global inputs, published, scratch and pending
  * arrays, owned by NumPy), in the same order, with the same arithmetic, so both paths give
  * bit-identical results. Everything the loop keeps between steps lives in those buffers or in
@@ -18,16 +20,20 @@
  *    non-finite or so large that a sum could overflow (KERNEL_SUSPECT), and Python runs its
  *    own check and either raises or resumes the kernel where it stopped.
  */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
+#include <time.h>
 
 #define EXPORT __attribute__((visibility("default")))
 
 typedef int (*set_real_fn)(void *, const uint32_t *, size_t, const double *);
 typedef int (*get_real_fn)(void *, const uint32_t *, size_t, double *);
 typedef int (*do_step_fn)(void *, double, double, int);
+/* A native component's communication step (index, t, period): 0 on success. */
+typedef int (*native_step_fn)(int64_t, double, double);
 
 /* Return codes. */
 enum {
@@ -58,7 +64,7 @@ typedef struct {
     const int64_t *in_start, *in_count;    /* each component's input slice */
     const int64_t *out_start, *out_count;  /* each component's output slice */
     const int64_t *period_steps;  /* period in base steps */
-    const double *period_s;       /* period in seconds (k * h, computed in Python) */
+    const double *period_s;       /* nominal period in seconds (k * h, computed in Python) */
     int64_t *pending_step;        /* Jacobi multi-rate: step at which pending becomes published */
 
     /* ideal links: inputs[dst[j]] = published[src[j]]; component c owns j in
@@ -81,8 +87,10 @@ typedef struct {
     int64_t n_out;
     double *inputs, *published, *scratch, *pending;
 
-    /* time grid: t_n = t0 + n * h */
+    /* time grid: t_n = (t0_ns + n * h_ns) / 1e9 when h_ns > 0, else t0 + n * h
+       (cosim/timegrid.py) */
     double t0, h;
+    int64_t t0_ns, h_ns;
     int64_t total_steps;
     int64_t jacobi, single_rate;
 
@@ -95,6 +103,12 @@ typedef struct {
 
     /* where the kernel stopped (FAILED / SUSPECT) */
     int64_t stop_step, stop_comp, fail_call, fail_status;
+
+    /* native[c] = 1: do_step[c] is a native_step_fn; handle, set_real and get_real unused */
+    const int64_t *native;
+    /* profile = 1: seconds spent in each component's communication steps, accumulated */
+    int64_t profile;
+    double *component_s;
 } kernel_system;
 
 /* 1 when every value is finite and small enough for Python's sum check to pass for sure. */
@@ -135,18 +149,38 @@ static void delay_links(kernel_system *s, int64_t first, int64_t last, int64_t n
     }
 }
 
+/* t_n of the time grid (cosim/timegrid.py). */
+static double time_at(const kernel_system *s, int64_t n)
+{
+    return s->h_ns > 0 ? (double)(s->t0_ns + n * s->h_ns) / 1e9 : s->t0 + (double)n * s->h;
+}
+
+static double seconds_now(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
+}
+
 /* One communication step of component c: inputs in, step, outputs out. */
-static int advance(kernel_system *s, int64_t c, double t, int64_t n)
+static int communicate(kernel_system *s, int64_t c, double t, int64_t n)
 {
     int status;
     void *handle = s->handle[c];
     const int64_t ni = s->in_count[c], no = s->out_count[c];
+    /* t_{n+k} - t_n: t + step is the next grid point exactly */
+    const double step = time_at(s, n + s->period_steps[c]) - t;
+    if (s->native[c]) {
+        status = ((native_step_fn)s->do_step[c])(c, t, step);
+        if (status) goto failed_step;
+        return 0;
+    }
     if (ni) {
         status = ((set_real_fn)s->set_real[c])(handle, s->in_vr + s->in_start[c], (size_t)ni,
                                                s->inputs + s->in_start[c]);
         if (status > 1) goto failed_set;
     }
-    status = ((do_step_fn)s->do_step[c])(handle, t, s->period_s[c], 1);
+    status = ((do_step_fn)s->do_step[c])(handle, t, step, 1);
     if (status > 1) goto failed_step;
     if (no) {
         status = ((get_real_fn)s->get_real[c])(handle, s->out_vr + s->out_start[c], (size_t)no,
@@ -168,6 +202,17 @@ failed:
     s->stop_step = n;
     s->stop_comp = c;
     return 1;
+}
+
+/* communicate(), timed into component_s[c] when profiling. */
+static int advance(kernel_system *s, int64_t c, double t, int64_t n)
+{
+    if (!s->profile)
+        return communicate(s, c, t, n);
+    const double started = seconds_now();
+    const int failed = communicate(s, c, t, n);
+    s->component_s[c] += seconds_now() - started;
+    return failed;
 }
 
 static void record_outputs(kernel_system *s, double t)
@@ -197,7 +242,7 @@ EXPORT int cosim_kernel_run(kernel_system *s, int64_t n_begin, int64_t n_end, in
 {
     const int64_t nc = s->n_comp;
     for (int64_t n = n_begin; n <= n_end; ++n) {
-        const double t = s->t0 + (double)n * s->h;
+        const double t = time_at(s, n);
         const int last = n == s->total_steps;
         const int recording = n % s->record_every == 0;
         const int resuming = n == n_begin && resume_comp >= 0;

@@ -59,7 +59,7 @@ def test_exported_demo_in_libcosim_equals_our_master(tmp_path, controller_period
         stride = int(round(scenario.period_of(comp) / 0.001))
         mine = ours[f"{comp}.{var}"].to_numpy()[stride::stride][: len(series)]
         assert len(series) >= 0.4 / scenario.period_of(comp) - 10
-        np.testing.assert_allclose(series, mine, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(series, mine)  # the goal is 1e-9; they are bit-identical
 
 
 def test_export_refuses_link_impairments(tmp_path, capsys):
@@ -71,18 +71,20 @@ STS = Path(__file__).resolve().parents[2] / "scenarios" / "sts_body_fmu.yaml"
 
 
 def test_exported_sit_to_stand_in_libcosim_equals_our_master(tmp_path):
-    """Body (pythonfmu, Exudyn), QP controller and force plate: 1 s, every Real port, 1e-9.
+    """Body (pythonfmu, Exudyn), QP controller and force plate: the whole rise, every Real port.
 
-    libcosim overwrites the linked inputs' initial values, in initialisation mode, with what
-    the senders report there; this agrees only because the body computes its outputs in
-    initialisation mode (the controller's first torques and the plate's steady-state filter
-    start from them). The two masters pass step start times that differ by an ulp at some
-    steps (t0 + n·h against integer nanoseconds), so they agree to rounding, not bit for bit.
+    The goal is agreement within 1e-9; the runs are in fact bit-identical, and are held to
+    that. libcosim overwrites the linked inputs' initial values, in initialisation mode,
+    with what the senders report there; this agrees only because the body computes its
+    outputs in initialisation mode (the controller's first torques and the plate's
+    steady-state filter start from them). Both masters count time in integer nanoseconds
+    and hand out ``t_{n+1} - t_n`` as the step size (``cosim.timegrid``); with ``t0 + n·h``
+    and a constant ``h`` the runs drifted apart by 2e-9 over 4 s.
     """
     pytest.importorskip("exudyn")  # the body FMU embeds Python and imports it
     from fmpy import read_model_description
 
-    duration = 1.0
+    duration = 4.0
     overrides = {"duration_s": duration, "record.period_s": 0.001}
     assert main(["export", str(STS), "--out", str(tmp_path / "osp"), "--quiet"]
                 + [f"--set={k}={v}" for k, v in overrides.items()]) == 0
@@ -104,7 +106,7 @@ def test_exported_sit_to_stand_in_libcosim_equals_our_master(tmp_path):
         first = stride if causality == "output" else 0
         mine = ours[f"{comp}.{var}"].to_numpy()[first::stride][: len(series)]
         assert len(series) == round(duration / scenario.period_of(comp)), (comp, var)
-        np.testing.assert_allclose(series, mine, rtol=0, atol=1e-9, err_msg=f"{comp}.{var}")
+        np.testing.assert_array_equal(series, mine, err_msg=f"{comp}.{var}")
     # what went wrong while the body reported zeros in initialisation mode: the controller
     # started from a zero posture (its initial torque, the body's first input, was wrong) and
     # the plate's filter from no load

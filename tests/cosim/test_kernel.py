@@ -16,8 +16,9 @@ import pandas as pd
 import pytest
 
 import test_closed_form as closed_form
-from test_failures import failing_fmu  # noqa: F401 - the fixture, used here too
+from test_failures import NanSource, failing_fmu  # noqa: F401 - the fixture, used here too
 from cosim import kernel as compiled
+from cosim.component import ComponentError
 from cosim.errors import RunError
 from cosim.master import Master
 from cosim.scenario import load_scenario, validate
@@ -166,11 +167,12 @@ def test_huge_finite_outputs_resume_after_the_exact_check(gain_fmu, tmp_path, al
     assert isinstance(frame, pd.DataFrame) and frame["a.y"].iloc[-1] == 1.5e308
 
 
-def test_profiling_and_the_switch_keep_the_python_loop(integrator_fmu, gain_fmu, tmp_path, monkeypatch):
+def test_the_switch_keeps_the_python_loop_and_profiling_works_in_both(integrator_fmu, gain_fmu, tmp_path, monkeypatch):
     import cosim.master
 
     scenario = validate(mixed(integrator_fmu, gain_fmu, "jacobi"), "test.yaml")
-    for kwargs, switch, expected in (({"profile": True}, True, False), ({}, False, False), ({}, True, True)):
+    for kwargs, switch, expected in (({"profile": True}, True, True), ({"profile": True}, False, False),
+                                     ({}, False, False), ({}, True, True)):
         monkeypatch.setattr(cosim.master, "USE_KERNEL", switch)
         system = assemble(scenario, tmp_path, "test.yaml")
         master = Master(system, **kwargs)
@@ -179,6 +181,13 @@ def test_profiling_and_the_switch_keep_the_python_loop(integrator_fmu, gain_fmu,
         finally:
             system.close()
         assert master.used_kernel is expected
+        times = master.stats.component_s
+        if kwargs:
+            # every component stepped, and its time is part of the stepping time
+            assert set(times) == {"i", "g", "h"} and all(v > 0 for v in times.values())
+            assert sum(times.values()) < master.stats.stepping_s
+        else:
+            assert all(v == 0 for v in times.values())
 
 
 def test_the_library_is_cached_in_the_fmu_dir_by_a_hash_of_its_source():
@@ -186,3 +195,61 @@ def test_the_library_is_cached_in_the_fmu_dir_by_a_hash_of_its_source():
 
     path = compiled.library_path()
     assert path.parent == default_fmu_dir() and path.name.startswith("cosim-kernel-") and path.exists()
+
+
+class Raising(NanSource):
+    """A native source whose step raises from ``fail_after_s`` on: ``ComponentError`` or another type."""
+
+    def __init__(self, fail_after_s: float = 0.005, kind_of_error: str = "component"):
+        super().__init__(nan_after_s=1e9)
+        self.fail_after_s, self.kind_of_error = fail_after_s, kind_of_error
+
+    def do_step(self, time: float, step: float) -> None:
+        if time >= self.fail_after_s:
+            if self.kind_of_error == "component":
+                raise ComponentError(f"raising: gave up at t={time:.6f} s")
+            raise ZeroDivisionError("a bug in the component")
+        super().do_step(time, step)
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_native_components_step_in_the_kernel_bit_identically(gain_fmu, tmp_path, algorithm):
+    """A native source feeding FMUs at two periods, with latency: same frame from both loops."""
+    data = {"step_s": 1e-3, "duration_s": 0.03, "algorithm": algorithm,
+            "components": {"src": {"native": "test_failures:NanSource", "options": {"nan_after_s": 1.0}},
+                           "g": {"fmu": str(gain_fmu), "period_s": 2e-3, "parameters": {"k": -3.0}},
+                           "h": {"fmu": str(gain_fmu), "parameters": {"k": 0.5}}},
+            "links": {"a": {"from": "src.y", "to": "g.u", "latency_s": 2e-3}, "b": {"from": "g.y", "to": "h.u"}},
+            "record": {"signals": ["src.y", "g.y", "h.y", "g.u"]}}
+    frame = both(data, tmp_path, progress=True)
+    assert frame["h.y"].iloc[-1] == -1.5
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_native_component_going_non_finite_gives_the_same_error(gain_fmu, tmp_path, algorithm):
+    data = {"step_s": 1e-3, "duration_s": 0.02, "algorithm": algorithm,
+            "components": {"src": {"native": "test_failures:NanSource"}, "g": {"fmu": str(gain_fmu)}},
+            "links": {"a": {"from": "src.y", "to": "g.u"}}}
+    message = both(data, tmp_path)
+    assert isinstance(message, str) and "component 'src': non-finite output y" in message
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_native_component_error_stops_both_loops_alike(gain_fmu, tmp_path, algorithm):
+    data = {"step_s": 1e-3, "duration_s": 0.02, "algorithm": algorithm,
+            "components": {"src": {"native": "test_kernel:Raising"}, "g": {"fmu": str(gain_fmu)}},
+            "links": {"a": {"from": "src.y", "to": "g.u"}}}
+    message = both(data, tmp_path)
+    assert message == "raising: gave up at t=0.005000 s"
+    # an error that is not the component's own report passes through unchanged
+    data["components"]["src"]["options"] = {"kind_of_error": "bug"}
+    for kernel in (False, True):
+        with pytest.raises(ZeroDivisionError, match="a bug in the component"):
+            run_once(validate(data, "test.yaml"), tmp_path, kernel=kernel)
+
+
+def test_the_sit_to_stand_with_its_native_body_is_bit_identical_in_the_kernel(tmp_path):
+    """The nominal system (Exudyn body stepped by callback, QP and plate FMUs) over 0.3 s."""
+    scenario, base = load_scenario(ROOT / "scenarios" / "sts_nominal.yaml", {"duration_s": 0.3, "postprocess": None})
+    frame = both(scenario, base)
+    assert len(frame) == 301 and np.isfinite(frame.to_numpy()).all()
