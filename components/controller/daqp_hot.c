@@ -36,6 +36,7 @@
 #include <string.h>
 
 #include <daqp/api.h>
+#include <daqp/daqp.h>
 #include <daqp/utils.h>
 
 #ifndef casadi_real
@@ -74,6 +75,7 @@ typedef struct {
     c_float lam[DH_NC];
     c_float x[DH_NX];
     int sense[DH_NC];
+    int index[DH_NC]; /* constraint given to daqp -> constraint of the QP */
     int ready;
     int solved; /* daqp_solve ran in the last solve_from */
 } Slot;
@@ -139,8 +141,8 @@ void DH_FN(_release)(int mem) {
 /* sense of every constraint: equalities fixed, the coded working set (if any) active. */
 static void set_sense(Slot *s, uint64_t code) {
     int i;
-    for (i = 0; i < DH_NC; ++i) {
-        int bits = (int)((code >> (2 * i)) & 3u);
+    for (i = 0; i < s->qp.m; ++i) {
+        int bits = (int)((code >> (2 * s->index[i])) & 3u);
         if (s->blower[i] == s->bupper[i]) {
             s->sense[i] = SENSE_EQUALITY;
         } else if ((bits & 1) && (bits & 2) && isfinite(s->blower[i])) {
@@ -162,7 +164,10 @@ static int solve_from(Slot *s) {
     reset_daqp_workspace(&s->work);
     flag = activate_constraints(&s->work);
     if (flag < 0) return flag;
-    daqp_solve(&s->result, &s->work);
+    /* What daqp_solve does for a QP without binaries or proximal iterations, less its timer. */
+    s->result.exitflag = daqp_ldp(&s->work);
+    if (s->result.exitflag > 0) ldp2qp_solution(&s->work);
+    daqp_extract_result(&s->result, &s->work);
     s->solved = 1;
     return s->result.exitflag;
 }
@@ -171,10 +176,10 @@ static double encode(const Slot *s) {
     uint64_t code = 0;
     int i;
     const int *sense = s->work.sense;
-    for (i = 0; i < DH_NC; ++i) {
+    for (i = 0; i < s->qp.m; ++i) {
         if ((sense[i] & IMMUTABLE) || !(sense[i] & ACTIVE)) continue;
-        code |= (uint64_t)1u << (2 * i);
-        if (sense[i] & LOWER) code |= (uint64_t)1u << (2 * i + 1);
+        code |= (uint64_t)1u << (2 * s->index[i]);
+        if (sense[i] & LOWER) code |= (uint64_t)1u << (2 * s->index[i] + 1);
     }
     return (double)code;
 }
@@ -186,7 +191,7 @@ static uint64_t decode(double value) {
 
 int DAQP_HOT(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem) {
     Slot *s;
-    int i, j, flag, mode;
+    int i, j, r, flag, mode;
     uint64_t code;
     (void)iw;
     (void)w;
@@ -195,16 +200,23 @@ int DAQP_HOT(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_
     s = slots[mem];
     for (i = 0; i < DH_NX * DH_NX; ++i) s->H[i] = arg[0] ? arg[0][i] : 0.0;
     for (i = 0; i < DH_NX; ++i) s->f[i] = arg[1] ? arg[1][i] : 0.0;
-    for (i = 0; i < DH_NA; ++i)
-        for (j = 0; j < DH_NX; ++j) s->A[i * DH_NX + j] = arg[2] ? arg[2][j * DH_NA + i] : 0.0;
     for (i = 0; i < DH_NX; ++i) {
         s->blower[i] = arg[5] ? arg[5][i] : 0.0;
         s->bupper[i] = arg[6] ? arg[6][i] : 0.0;
+        s->index[i] = i;
     }
-    for (i = 0; i < DH_NA; ++i) {
-        s->blower[DH_NX + i] = arg[3] ? arg[3][i] : 0.0;
-        s->bupper[DH_NX + i] = arg[4] ? arg[4][i] : 0.0;
+    /* Rows free on both sides can never be active: daqp gets the others only (in their
+     * order, so it takes the same steps), which saves their share of the set-up. */
+    for (i = 0, r = 0; i < DH_NA; ++i) {
+        double lower = arg[3] ? arg[3][i] : 0.0, upper = arg[4] ? arg[4][i] : 0.0;
+        if (lower <= -DAQP_INF && upper >= DAQP_INF) continue;
+        for (j = 0; j < DH_NX; ++j) s->A[r * DH_NX + j] = arg[2] ? arg[2][j * DH_NA + i] : 0.0;
+        s->blower[DH_NX + r] = lower;
+        s->bupper[DH_NX + r] = upper;
+        s->index[DH_NX + r] = DH_NX + i;
+        ++r;
     }
+    s->qp.m = s->work.m = DH_NX + r;
     code = decode(arg[7] ? arg[7][0] : 0.0);
     mode = 0;
     flag = 0;
@@ -224,7 +236,10 @@ int DAQP_HOT(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_
         for (i = 0; i < DH_NC; ++i) s->lam[i] = NAN;
     }
     if (res[0]) memcpy(res[0], s->x, DH_NX * sizeof(double));
-    if (res[1]) memcpy(res[1], s->lam + DH_NX, DH_NA * sizeof(double));
+    if (res[1]) {
+        for (i = 0; i < DH_NA; ++i) res[1][i] = s->solved ? 0.0 : NAN;
+        for (i = DH_NX; i < s->qp.m; ++i) res[1][s->index[i] - DH_NX] = s->lam[i];
+    }
     if (res[2]) memcpy(res[2], s->lam, DH_NX * sizeof(double));
     if (res[3]) res[3][0] = flag == EXIT_OPTIMAL ? encode(s) : 0.0;
     if (res[4]) {
