@@ -262,3 +262,13 @@ def test_the_external_declares_the_laws_sizes():
     assert f.size_in(0) == (N_VARIABLES, N_VARIABLES) and f.size_in(2) == (N_ROWS, N_VARIABLES)
     assert f.size_out(4) == (3, 1)
     assert isinstance(f, ca.Function)
+
+
+def test_the_standing_gain_of_the_hot_started_step_is_that_of_the_differentiated_conic():
+    """CasADi cannot differentiate the external, so the sweeps' standing prediction differences
+    the default step; it must give the gain that differentiating the conic daqp step gives."""
+    from components.sts import prediction
+
+    differenced = prediction.controller_gain(qp_controller_spec(mass_kg=92.0, height_m=1.93))
+    differentiated = prediction.controller_gain(qp_controller_spec(mass_kg=92.0, height_m=1.93, solver="daqp_conic"))
+    np.testing.assert_allclose(differenced, differentiated, rtol=1e-4, atol=1e-2)
