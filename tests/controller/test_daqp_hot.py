@@ -271,4 +271,4 @@ def test_the_standing_gain_of_the_hot_started_step_is_that_of_the_differentiated
 
     differenced = prediction.controller_gain(qp_controller_spec(mass_kg=92.0, height_m=1.93))
     differentiated = prediction.controller_gain(qp_controller_spec(mass_kg=92.0, height_m=1.93, solver="daqp_conic"))
-    np.testing.assert_allclose(differenced, differentiated, rtol=1e-4, atol=1e-2)
+    np.testing.assert_allclose(differenced, differentiated, rtol=1e-8, atol=1e-5)
