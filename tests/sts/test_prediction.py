@@ -68,11 +68,13 @@ def test_pd_gain_is_gravity_compensation_plus_its_lqr_gain(pd_loop):
 
 
 def test_qp_gain_by_differentiation_equals_a_difference_of_the_step(qp_loop):
+    """The default step's hot-started daqp is an external CasADi cannot differentiate, so the
+    loop's gain is a difference of the step; the conic daqp step differentiates."""
     from components.controller.qp_controller import qp_controller_spec
 
-    spec = qp_controller_spec(mass_kg=92.0, height_m=1.93)
-    difference = prediction.controller_gain(spec, difference=True)
-    np.testing.assert_allclose(qp_loop.gain, difference, rtol=1e-4, atol=1e-2)
+    spec = qp_controller_spec(mass_kg=92.0, height_m=1.93, solver="daqp_conic")
+    derivative = prediction.controller_gain(spec)
+    np.testing.assert_allclose(qp_loop.gain, derivative, rtol=1e-4, atol=1e-2)
 
 
 def test_qp_gain_is_a_stabilising_feedback_without_delay(qp_loop):
