@@ -24,11 +24,13 @@ states (seated, rising) are solved over and over, hot-started from their own sol
 
 ``fmi2DoStep`` (one 1 ms sample: model terms, QP, checks) is timed through the raw ctypes
 function pointer of the loaded FMU, with the ctypes call overhead reported separately, for the
-default controller FMU and for the one built with the conic daqp.
+default controller FMU and for the one built with the conic daqp; and through the master, as
+the time the nominal scenario spends inside the controller per sample (profiled kernel run).
 """
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import subprocess
 import sys
@@ -52,9 +54,15 @@ from controller_closed_loop import simulate  # noqa: E402
 from cosim.fmus.benchmark import call_overhead_microseconds  # noqa: E402
 from cosim.fmus.builder import COMPILE_FLAGS, casadi_dir  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from common import print_table  # noqa: E402
+
 #: Solves of each QP per timing, and timings per QP (the fastest is kept).
 REPEATS = 10
 ROUNDS = 3
+#: fmi2DoStep timing: rounds per FMU, calls per round.
+DO_STEP_ROUNDS = 9
+DO_STEP_CALLS = 3000
 #: Closed loop recorded (s): seat-off is at about 1.2 s with the feet behind the knees.
 LOOP_DURATION_S = 2.5
 FEET_BACK_KNEE_RAD = 1.95
@@ -166,61 +174,84 @@ def solve_times(law: QpLaw, problems: list) -> dict:
 
 def _stats(us: np.ndarray) -> str:
     p10, p50, p90 = np.percentile(us, [10, 50, 90])
-    return f"{p50:5.2f} us  (10-90 %: {p10:.2f}-{p90:.2f}, max {us.max():.2f})"
+    return f"{p50:.2f} ({p10:.2f}-{p90:.2f}, max {us.max():.2f})"
 
 
-def report(label: str, times: dict) -> None:
-    print(f"\n  {label}: {len(times['conic daqp']['us'])} QPs")
+def report(label: str, times: dict) -> tuple[list, dict]:
+    """One table row: per method the median µs (10-90 %, max), and the ratio hot / conic."""
     old = np.median(times["conic daqp"]["us"])
     reference = times["conic daqp"]["x"]
-    for name in METHODS:
-        t = times[name]
-        diff = np.max(np.abs(t["x"] - reference) / np.maximum(1.0, np.abs(reference)))
-        extra = "" if name == "conic daqp" else (
-            f"  new/old {np.median(t['us']) / old:.2f}, max |z - z_conic| {diff:.1e}, median iterations "
-            f"{np.median(t['iterations']):g}" + (f", hot start accepted {np.mean(t['mode'][1:] == 1):.1%}"
-                                                  if name == "hot daqp" else ""))
-        print(f"    {name:15s} {_stats(t['us'])}{extra}")
+    diff = max(np.max(np.abs(times[name]["x"] - reference) / np.maximum(1.0, np.abs(reference))) for name in METHODS)
+    hot = times["hot daqp"]
+    row = [f"{label} ({len(hot['us'])} QPs)", *(_stats(times[name]["us"]) for name in METHODS),
+           f"{np.median(hot['us']) / old:.2f}", f"{np.median(times['hot daqp, cold']['iterations']):g} / "
+           f"{np.median(hot['iterations']):g}", f"{np.mean(hot['mode'][1:] == 1):.0%}", f"{diff:.1e}"]
+    return row, {"median_us": {name: float(np.median(times[name]["us"])) for name in METHODS}}
 
 
-def do_step_microseconds(path: Path, u: np.ndarray, n: int = 20000) -> tuple[float, float]:
-    """Mean µs of one 1 ms fmi2DoStep with constant inputs ``u`` (q, dq), and failed solves."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+def through_the_master() -> float:
+    """µs per 1 ms sample inside the controller FMU in the nominal scenario (kernel, profiled)."""
+    from cosim.run import run_scenario
+    from cosim.scenario import load_scenario
 
-    md = read_model_description(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    names = ["q_ankle", "q_knee", "q_hip", "dq_ankle", "dq_knee", "dq_hip"]
-    fmu.setReal([vr[k] for k in names], list(u))
-    fmu.exitInitializationMode()
-    raw = fmu.dll.fmi2DoStep
-    raw.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-    raw.restype = ctypes.c_int
-    start = time.perf_counter()
-    for k in range(n):
-        if raw(fmu.component, k * 1e-3, 1e-3, 1) != 0:
-            raise RuntimeError(f"fmi2DoStep failed at step {k}")
-    elapsed = time.perf_counter() - start
-    failures = fmu.getReal([vr["qp_failures"]])[0]
-    fmu.terminate()
-    fmu.freeInstance()
-    return elapsed / n * 1e6, failures
+    scenario, base = load_scenario(ROOT / "scenarios" / "sts_nominal.yaml", {"postprocess": None})
+    run_scenario(scenario, base, "bench")  # warm
+    info = run_scenario(scenario, base, "bench", profile=True).info
+    return 1e6 * info["component_s"]["controller"] / round(scenario.duration_s / scenario.period_of("controller"))
+
+
+class SteppedFmu:
+    """A loaded controller FMU, initialised with constant inputs, stepped 1 ms at a time."""
+
+    def __init__(self, path: Path, u: np.ndarray):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        md = read_model_description(str(path))
+        self.fmu = fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        names = ["q_ankle", "q_knee", "q_hip", "dq_ankle", "dq_knee", "dq_hip"]
+        fmu.setReal([self.vr[k] for k in names], list(u))
+        fmu.exitInitializationMode()
+        self.raw = fmu.dll.fmi2DoStep
+        self.raw.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        self.raw.restype = ctypes.c_int
+        self.k = 0
+
+    def microseconds(self, n: int) -> float:
+        """Mean µs of the next ``n`` fmi2DoStep calls."""
+        raw, component, k0 = self.raw, self.fmu.component, self.k
+        start = time.perf_counter()
+        for k in range(k0, k0 + n):
+            if raw(component, k * 1e-3, 1e-3, 1) != 0:
+                raise RuntimeError(f"fmi2DoStep failed at step {k}")
+        elapsed = time.perf_counter() - start
+        self.k += n
+        return elapsed / n * 1e6
+
+    def close(self) -> float:
+        """Failed solves so far; frees the instance."""
+        failures = self.fmu.getReal([self.vr["qp_failures"]])[0]
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        return failures
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "controller.json")
+    args, _ = parser.parse_known_args()
     body = controller_body(75.0, 1.75)
     law = QpLaw(body)
     p = default_vector({"head_target_height_m": float(body.position("head", np.zeros(3))[1])})
-    print(f"QP: {law.problem.sparsity_out(0).size1()} variables, {law.problem.sparsity_out(2).size1()} rows; "
-          f"us per solve in C (fastest of {ROUNDS} means of {REPEATS} solves per QP)")
     problems, seat_off = _problems_along_the_loop(body, law, p)
-    report(f"closed loop through seat-off ({LOOP_DURATION_S:g} s at 1 kHz, seat-off at sample {seat_off})",
-           solve_times(law, problems))
+    rows, extra = [], {}
+    row, extra["closed_loop"] = report(f"closed loop, {LOOP_DURATION_S:g} s through seat-off", solve_times(law, problems))
+    rows.append(row)
 
     q_seated = seated_posture(body.params, seat_height_m=0.40)
     memory_seated = np.zeros(len(MEMORY))
@@ -230,20 +261,41 @@ def main() -> None:
     memory_up[1] = 0.3
     memory_up[3] = body.position("head", q_up)[1]
     memory_up[4:7] = q_up
-    for label, problem in (("seated, t=0.5 s", law.problem(q_seated, np.zeros(3), 0.5, memory_seated, p)),
-                           ("rising, after seat-off", law.problem(q_up, dq_up, 0.3, memory_up, p))):
-        report(f"fixed state, {label}", solve_times(law, [problem] * 200))
+    for key, label, problem in (
+            ("seated", "fixed state, seated", law.problem(q_seated, np.zeros(3), 0.5, memory_seated, p)),
+            ("rising", "fixed state, rising", law.problem(q_up, dq_up, 0.3, memory_up, p))):
+        row, extra[key] = report(label, solve_times(law, [problem] * 200))
+        rows.append(row)
+    print_table(
+        f"QP solve in C, µs: median (10-90 %, max) over the QPs; {law.problem.sparsity_out(0).size1()} variables, "
+        f"{law.problem.sparsity_out(2).size1()} rows; per QP the fastest of {ROUNDS} means of {REPEATS} solves",
+        ["QPs", *METHODS, "hot / conic", "iterations cold / hot", "hot start kept", "max rel. |z - z_conic|"],
+        rows, args.json, extra=extra)
 
     overhead = call_overhead_microseconds()
     u = np.concatenate([q_seated, np.zeros(3)])
-    print(f"\n  fmi2DoStep of the QP controller FMU (1 sample, seated inputs; ctypes call overhead "
-          f"{overhead:.2f} us):")
-    costs = {}
-    for solver in ("daqp_conic", "daqp"):
-        path = build_qp_controller(Path(tempfile.mkdtemp(prefix="bench-ctrl-")), solver=solver)
-        costs[solver], failures = do_step_microseconds(path, u)
-        print(f"    solver={solver:10s} {costs[solver]:6.2f} us (failed solves {failures:g})")
-    print(f"    new/old {costs['daqp'] / costs['daqp_conic']:.2f}")
+    fmus = {solver: SteppedFmu(build_qp_controller(Path(tempfile.mkdtemp(prefix="bench-ctrl-")), solver=solver), u)
+            for solver in ("daqp_conic", "daqp")}
+    samples = {solver: [] for solver in fmus}
+    for _ in range(DO_STEP_ROUNDS):  # the two FMUs alternate, so that load hits both alike
+        for solver, fmu in fmus.items():
+            samples[solver].append(fmu.microseconds(DO_STEP_CALLS))
+    costs = {solver: float(np.median(v)) for solver, v in samples.items()}
+    spread = {solver: float(np.subtract(*np.percentile(v, [75, 25])) / 2) for solver, v in samples.items()}
+    failures = {solver: fmu.close() for solver, fmu in fmus.items()}
+    if any(failures.values()):
+        raise RuntimeError(f"failed solves while timing fmi2DoStep: {failures}")
+    master = through_the_master()
+    print_table(
+        f"QP controller FMU, µs per 1 ms sample (median ± half IQR of {DO_STEP_ROUNDS} alternating rounds of "
+        f"{DO_STEP_CALLS} calls; ctypes call overhead {overhead:.2f} µs not subtracted)",
+        ["what", "µs", "ratio to conic daqp"],
+        [["fmi2DoStep, solver daqp_conic (seated inputs)", f"{costs['daqp_conic']:.2f} ± {spread['daqp_conic']:.2f}", "1.00"],
+         ["fmi2DoStep, solver daqp (seated inputs)", f"{costs['daqp']:.2f} ± {spread['daqp']:.2f}",
+          f"{costs['daqp'] / costs['daqp_conic']:.2f}"],
+         ["through the master: sts_nominal, inside the controller per sample", f"{master:.2f}", ""]],
+        args.json.with_name("controller_step.json"),
+        extra={"do_step_us": costs, "through_master_us": master})
 
 
 if __name__ == "__main__":
