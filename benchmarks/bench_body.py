@@ -125,7 +125,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--json", type=Path, default=Path("benchmarks/results/body_step.json"))
+    parser.add_argument("--json", type=Path, default=Path(__file__).resolve().parent / "results" / "body_step.json")
     args = parser.parse_args()
     us = lambda seconds: seconds / args.steps * 1e6  # noqa: E731
     rows = []

@@ -161,11 +161,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--json", type=Path, default=Path("benchmarks/results/master_overhead.json"))
+    parser.add_argument("--json", type=Path, default=Path(__file__).resolve().parent / "results" / "master_overhead.json")
     args = parser.parse_args()
     build_dir = Path(tempfile.mkdtemp(prefix="bench-master-"))
     fmu = build_fmu(gain_spec(1.0, model_name="tiny_gain"), build_dir)
-    rows = []
+    rows, libcosim_ratio = [], {}
     for count in (1, 3, 10):
         results = {}
         runners = (("ours Python", ours_python), ("ours kernel", ours), ("fmpy FMU2Slave loop", fmpy_naive),
@@ -178,12 +178,15 @@ def main() -> None:
             results[name] = (median / args.steps * 1e6, spread / args.steps * 1e6)
         us = lambda key: "n/a" if results[key] is None else f"{results[key][0]:.2f} ± {results[key][1]:.2f}"  # noqa: E731
         ratio = lambda key: "n/a" if results[key] is None else f"{results[key][0] / results['ours kernel'][0]:.1f}"  # noqa: E731
+        if results["libcosim"] is not None:
+            libcosim_ratio[count] = results["libcosim"][0] / results["ours kernel"][0]
         rows.append([count, us("ours Python"), us("ours kernel"), us("fmpy FMU2Slave loop"), us("libcosim"),
                      ratio("ours Python"), ratio("fmpy FMU2Slave loop"), ratio("libcosim")])
     print_table(
         f"master overhead per macro step (µs, median ± half IQR of {args.repeats} runs of {args.steps} steps)",
         ["FMUs", "ours Python", "ours kernel", "fmpy loop", "libcosim",
          "Python/kernel", "fmpy/kernel", "libcosim/kernel"], rows, args.json,
+        extra={"libcosim_over_ours": libcosim_ratio},
     )
     native = {}
     for label, kernel in (("Python loop", False), ("kernel + callback", True)):

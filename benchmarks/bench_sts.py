@@ -87,7 +87,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "sts.json")
     args = parser.parse_args()
-    rows, medians, durations = [], {}, {}
+    rows, medians, durations, master_shares = [], {}, {}, {}
     for label, name, kernel in RUNS:
         stepping(name, kernel=kernel)  # warm: FMUs built and cached, libraries loaded
         median, spread = repeat(lambda: stepping(name, kernel=kernel)["stepping_s"], args.repeats)
@@ -98,6 +98,7 @@ def main() -> None:
             shares.append(1 - sum(info["component_s"].values()) / info["stepping_s"])
         duration = info["scenario"]["duration_s"]
         durations[label] = duration
+        master_shares[label] = sorted(shares)[len(shares) // 2]
         inside = ", ".join(f"{k} {v / info['stepping_s']:.0%}" for k, v in info["component_s"].items())
         rows.append([label, f"{median:.3f} ± {spread:.3f}", f"{duration / median:.1f}",
                      f"{1e6 * median / round(duration / 1e-3):.0f}", f"{sorted(shares)[len(shares) // 2]:.1%}",
@@ -105,7 +106,9 @@ def main() -> None:
     print_table(f"sit-to-stand stepping (median ± half IQR of {args.repeats} runs, start-up excluded)",
                 ["run", "stepping s", "real-time factor", "µs per 1 ms step", "master share (median)",
                  "inside components", "time / nominal"],
-                rows, args.json.with_name("sts_stepping.json"))
+                rows, args.json.with_name("sts_stepping.json"),
+                extra={"real_time_factor": {label: durations[label] / medians[label] for label in medians},
+                       "master_share": master_shares})
     theirs = [libcosim_stepping("sts_body_fmu") for _ in range(args.repeats)]
     if None in theirs:
         print("\nlibcosimpy not installed: no libcosim comparison")
@@ -124,7 +127,8 @@ def main() -> None:
     startup = [
         ["import cosim + body + report (fresh interpreter)", f"{import_time():.2f}"],
         ["build QP, PD and plate FMUs, cold cache", f"{build_time(cold=True):.2f}"],
-        ["build QP, PD and plate FMUs, warm cache", f"{build_time(cold=False):.3f}"],
+        # the first call builds whatever the default cache lacks, the second finds everything there
+        ["build QP, PD and plate FMUs, warm cache", f"{(build_time(cold=False), build_time(cold=False))[1]:.3f}"],
     ]
     print_table("sit-to-stand start-up (s)", ["what", "s"], startup, args.json.with_name("sts_startup.json"))
 

@@ -1,12 +1,49 @@
-"""Run every benchmark of the project, one after the other, each printing its table."""
+"""Run every benchmark of the project, one after the other, each printing its table; then the
+project's performance goals against what this run measured, as one more table (and JSON)."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import print_table  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+
+
+def _read(name: str) -> dict | None:
+    try:
+        return json.loads((RESULTS / name).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def goals() -> list[list[str]]:
+    """``[goal, target, measured, met]`` rows from the JSON files the benchmarks just wrote."""
+    rows = []
+    master = _read("master_overhead.json")
+    ratios = (master or {}).get("libcosim_over_ours") or {}
+    if ratios:
+        worst = min(ratios.values())
+        rows.append(["master overhead per macro step, libcosim / ours (1, 3, 10 FMUs)", "≥ 2",
+                     ", ".join(f"{v:.0f}" for v in ratios.values()), "yes" if worst >= 2 else "NO"])
+    sts = _read("sts_stepping.json")
+    if sts and "real_time_factor" in sts:
+        rtf, share = sts["real_time_factor"]["sts_nominal"], sts["master_share"]["sts_nominal"]
+        rows.append(["nominal sit-to-stand, real-time factor (one core, start-up excluded)", "≥ 10",
+                     f"{rtf:.1f}", "yes" if rtf >= 10 else "NO"])
+        rows.append(["nominal sit-to-stand, master's share of wall time", "< 10 %", f"{share:.1%}",
+                     "yes" if share < 0.10 else "NO"])
+    controller = _read("controller.json")
+    if controller and "closed_loop" in controller:
+        median = controller["closed_loop"]["median_us"]["hot daqp"]
+        rows.append(["QP solve in C, median over a closed loop through seat-off", "≤ 2 µs", f"{median:.2f} µs",
+                     "yes" if median <= 2.0 else "NO"])
+    return rows
 
 
 def main() -> int:
@@ -16,6 +53,10 @@ def main() -> int:
         print(f"\n=== {script.name}", flush=True)
         if subprocess.run([sys.executable, str(script), *sys.argv[1:]], cwd=HERE.parent).returncode:
             failed.append(script.name)
+    rows = goals()
+    if rows:
+        print_table("performance goals, as measured in this run", ["goal", "target", "measured", "met"], rows,
+                    RESULTS / "goals.json")
     if failed:
         print(f"\nfailed: {', '.join(failed)}", file=sys.stderr)
     return 1 if failed else 0
