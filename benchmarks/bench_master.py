@@ -67,14 +67,8 @@ def native_scenario(fmu: Path, steps: int) -> dict:
 
 
 def ours_native(fmu: Path, steps: int, kernel: bool) -> float:
-    import cosim.master
-
-    saved, cosim.master.USE_KERNEL = cosim.master.USE_KERNEL, kernel
-    try:
-        scenario = validate(native_scenario(fmu, steps), "bench")
-        return run_scenario(scenario, fmu.parent, "bench").info["stepping_s"]
-    finally:
-        cosim.master.USE_KERNEL = saved
+    scenario = validate(native_scenario(fmu, steps), "bench")
+    return run_scenario(scenario, fmu.parent, "bench", kernel=kernel).info["stepping_s"]
 
 
 def chain_scenario(fmu: Path, count: int, steps: int) -> dict:
@@ -86,14 +80,8 @@ def chain_scenario(fmu: Path, count: int, steps: int) -> dict:
 
 def ours(fmu: Path, count: int, steps: int, kernel: bool = True) -> float:
     """Stepping time of our master; ``kernel=False`` forces its Python loop."""
-    import cosim.master
-
-    saved, cosim.master.USE_KERNEL = cosim.master.USE_KERNEL, kernel
-    try:
-        scenario = validate(chain_scenario(fmu, count, steps), "bench")
-        return run_scenario(scenario, fmu.parent, "bench").info["stepping_s"]
-    finally:
-        cosim.master.USE_KERNEL = saved
+    scenario = validate(chain_scenario(fmu, count, steps), "bench")
+    return run_scenario(scenario, fmu.parent, "bench", kernel=kernel).info["stepping_s"]
 
 
 def ours_python(fmu: Path, count: int, steps: int) -> float:

@@ -31,16 +31,11 @@ RUNS = (("sts_nominal", "sts_nominal", True), ("sts_nominal, Python loop", "sts_
 
 
 def stepping(name: str, profile: bool = False, kernel: bool = True) -> dict:
-    import cosim.master
     from cosim.run import run_scenario
     from cosim.scenario import load_scenario
 
     scenario, base = load_scenario(ROOT / "scenarios" / f"{name}.yaml", {"postprocess": None})
-    saved, cosim.master.USE_KERNEL = cosim.master.USE_KERNEL, kernel
-    try:
-        return run_scenario(scenario, base, name, profile=profile).info
-    finally:
-        cosim.master.USE_KERNEL = saved
+    return run_scenario(scenario, base, name, profile=profile, kernel=kernel).info
 
 
 def libcosim_stepping(name: str) -> float | None:

@@ -65,8 +65,12 @@ def run_scenario(
     out: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     profile: bool = False,
+    kernel: bool | None = None,
 ) -> Result:
     """Run a validated scenario; write ``out`` (atomically) when given.
+
+    ``profile`` and ``kernel`` go to :class:`~cosim.master.Master` (``kernel=False`` forces
+    the master's Python loop; None follows ``cosim.master.USE_KERNEL``).
 
     Raises :class:`ScenarioError` for problems found before stepping and :class:`RunError`
     when the run fails (after writing a ``run.json`` marked failed, if ``out`` is given).
@@ -92,7 +96,7 @@ def run_scenario(
         "machine": _machine(),
         "started": started,
     }
-    master = Master(system, profile=profile)
+    master = Master(system, profile=profile, kernel=kernel)
     try:
         frame, stats = master.run(progress)
     except RunError as exc:
