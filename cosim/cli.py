@@ -164,22 +164,26 @@ def cmd_build(args) -> int:
 
 def cmd_export(args) -> int:
     from .export import export_osp
+    from .outdir import check_out, write_result_folder
     from .scenario import load_scenario
     from .system import assemble
 
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    out = check_out(args.out)
     system = assemble(scenario, base_dir, args.scenario)
     try:
-        path = export_osp(system, Path(args.out))
+        write_result_folder(out, lambda folder: export_osp(system, folder), kind="export")
     finally:
         system.close()
-    _console(args.quiet).print(f"written: {path}")
+    _console(args.quiet).print(f"written: {out / 'OspSystemStructure.xml'}")
     return 0
 
 
 def cmd_analyze(args) -> int:
     from components.body.analysis import AnalysisOptions, analyze_recording
     from components.body.analysis.output import write_analysis
+
+    from .outdir import check_out, write_result_folder
 
     console = _console(args.quiet)
     anterior = None
@@ -192,18 +196,23 @@ def cmd_analyze(args) -> int:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
-    out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
-    written = write_analysis(analysis, out, args.format)
-    if args.compare:
-        from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+    written: dict = {}
 
-        traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
-        traces += [trace_from_table(table) for table in args.compare]
-        written["compare"] = compare_figure(traces, out / "compare.png")
+    def fill(folder: Path) -> None:
+        written.update(write_analysis(analysis, folder, args.format))
+        if args.compare:
+            from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+
+            traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
+            traces += [trace_from_table(table) for table in args.compare]
+            written["compare"] = compare_figure(traces, folder / "compare.png")
+
+    write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")

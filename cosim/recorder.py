@@ -1,20 +1,15 @@
-"""Recording: signals sampled into a preallocated table, and atomic result folders.
+"""Recording: signals sampled into a preallocated table, and the files of a result folder.
 
 A run's folder holds ``results.parquet`` (one column per ``component.variable`` plus
 ``time``), ``run.json`` (resolved scenario, seed, versions, FMU hashes, status) and whatever
-summary the scenario's metrics hook writes. It is written into a temporary sibling folder and
-renamed into place, so a folder that exists is complete; a failed run leaves only a
-``run.json`` whose ``status`` is ``"failed"`` with the reason.
+summary the scenario's metrics hook writes. It is written atomically by
+:func:`cosim.outdir.write_result_folder`, so a folder that exists is complete.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import platform
-import shutil
-import tempfile
-from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -75,26 +70,3 @@ def _json_default(value: Any) -> Any:
 
 def write_json(path: Path, data: dict) -> None:
     path.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n")
-
-
-def write_result_folder(out_dir: Path, fill: Callable[[Path], None]) -> Path:
-    """Create ``out_dir`` atomically: ``fill(tmp)`` writes the files, then ``tmp`` is renamed.
-
-    An existing ``out_dir`` is replaced only once the new one is complete.
-    """
-    out_dir = Path(out_dir).resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
-        fill(tmp)
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
-            os.replace(out_dir, old / "x")
-            os.replace(tmp, out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir

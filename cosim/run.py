@@ -15,7 +15,8 @@ import pandas as pd
 
 from .errors import RunError, ScenarioError
 from .master import Master
-from .recorder import package_versions, write_json, write_result_folder
+from .outdir import check_out, write_result_folder
+from .recorder import package_versions, write_json
 from .scenario import Scenario, load_scenario
 from .system import assemble, feedback_loops
 
@@ -76,6 +77,8 @@ def run_scenario(
     when the run fails (after writing a ``run.json`` marked failed, if ``out`` is given).
     """
     started = time.time()
+    if out is not None:
+        out = check_out(out)
     system = assemble(scenario, base_dir, source)
     info: dict[str, Any] = {
         "status": "running",

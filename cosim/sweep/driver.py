@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ScenarioError
+from ..outdir import check_out
 from .design import plan_runs
 from .executors import make_executor
 from .resolve import make_tasks
@@ -72,8 +73,11 @@ def run_sweep(sweep_file: str | Path, out: str | Path | None = None, executor: s
         For a bad sweep file (exit code 2), or an existing store without ``resume``.
     """
     sweep_file = Path(sweep_file)
+    if out is not None:
+        out = check_out(out, accept=is_store, what="a sweep store")
     spec, base, base_file = load_sweep(sweep_file)
-    out = Path(out) if out is not None else default_out(spec, sweep_file)
+    if out is None:
+        out = check_out(default_out(spec, sweep_file), accept=is_store, what="a sweep store")
     if is_store(out) and not resume:
         raise ScenarioError(str(out), "", "already holds a sweep: pass --resume to continue it, or another --out")
     plans = plan_runs(spec)
