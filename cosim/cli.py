@@ -7,6 +7,7 @@ Errors are printed as one line on stderr, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -273,6 +274,12 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--only-registered", action="store_true",
+                   help="for files from elsewhere: load only registered components and hooks (entry points), "
+                   "never a module:Class the file names (see docs/scenarios.md, trust)")
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -283,11 +290,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("--profile", action="store_true", help="time each component's steps")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_run)
 
     p = verbs.add_parser("info", help="print the resolved system and its feedback-loop delays")
     p.add_argument("scenario")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_info)
 
     p = verbs.add_parser("validate", help="check an FMU (fmpy validation and our own checks)")
@@ -300,6 +309,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder for OspSystemStructure.xml and the FMUs")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_export)
 
     p = verbs.add_parser("build", help="build the project's FMUs (cached)")
@@ -340,6 +350,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (tcp://host:8786)")
     p.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_sweep)
 
     p = verbs.add_parser("plot", help="redraw a sweep's maps and its comparison with the prediction")
@@ -351,6 +362,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if getattr(args, "only_registered", False):
+        from .trust import ONLY_REGISTERED_ENV
+
+        os.environ[ONLY_REGISTERED_ENV] = "1"  # child processes (workers, a supervised run) inherit it
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")

@@ -66,8 +66,14 @@ class FmuComponent(Component):
     def __init__(self, path: str | Path, instance_name: str):
         from fmpy import read_model_description
 
+        from .fmu_archive import ArchiveError, check_fmu_archive
+
         self.path = Path(path)
         self.instance_name = instance_name
+        try:
+            check_fmu_archive(self.path)
+        except ArchiveError as exc:
+            raise ComponentError(f"{self.path}: unsafe FMU archive: {exc}") from None
         self.description = read_model_description(str(self.path), validate=False)
         if self.description.fmiVersion != "2.0":
             raise ComponentError(f"{self.path}: FMI {self.description.fmiVersion} is not supported (FMI 2.0 CS only)")
@@ -333,11 +339,16 @@ def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Pa
 
 
 def native_class(reference: str) -> type[Component]:
-    """The class named by an entry point of ``cosim.native`` or by ``module:Class``."""
-    ep = _entry_point("cosim.native", reference)
-    if ep is not None:
-        return ep.load()
-    if ":" not in reference:
-        raise KeyError(reference)
-    module, _, attribute = reference.partition(":")
-    return getattr(importlib.import_module(module), attribute)
+    """The class named by an entry point of ``cosim.native`` or by ``module:Class``.
+
+    Raises TypeError when it is not a subclass of :class:`~cosim.component.Component`
+    (checked before anything instantiates it), and what :func:`cosim.trust.load_reference`
+    raises when it does not load.
+    """
+    from .trust import load_reference
+
+    cls = load_reference("cosim.native", reference)
+    if not (isinstance(cls, type) and issubclass(cls, Component)):
+        raise TypeError(f"'{reference}' is a {type(cls).__name__}, not a component class "
+                        "(a subclass of cosim.component.Component)")
+    return cls

@@ -9,6 +9,7 @@ summary the scenario's metrics hook writes. It is written atomically by
 from __future__ import annotations
 
 import json
+import math
 import platform
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -68,5 +69,35 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
+#: How ``run.json`` and ``summary.json`` spell the numbers JSON has no literal for.
+NON_FINITE = {math.inf: "inf", -math.inf: "-inf"}
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as the string ``"inf"``, ``"-inf"`` or ``"nan"``.
+
+    JSON has no infinity: a valid scenario (``saturation: [-.inf, .inf]``) or a metric that
+    diverged must still give a readable, standard ``run.json``. :func:`read_number` reads
+    such a string back.
+    """
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else NON_FINITE[value]
+    if isinstance(value, dict):
+        return {key: json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(item) for item in value]
+    return value
+
+
+def read_number(value: Any) -> Any:
+    """The inverse of :func:`json_safe` for one value: ``"inf"`` → ``inf``, others unchanged."""
+    if value in ("inf", "-inf", "nan"):
+        return float(value)
+    return value
+
+
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n")
+    """Write ``data`` as standard JSON (non-finite numbers as strings, see :func:`json_safe`)."""
+    path.write_text(json.dumps(json_safe(data), indent=2, default=_json_default, allow_nan=False) + "\n")

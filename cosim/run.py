@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import platform
 import time
 import traceback
@@ -19,6 +18,7 @@ from .outdir import check_out, write_result_folder
 from .recorder import package_versions, write_json
 from .scenario import Scenario, load_scenario
 from .system import assemble, feedback_loops
+from .trust import UntrustedReference, load_reference, signature_problem
 
 
 @dataclass
@@ -79,6 +79,7 @@ def run_scenario(
     started = time.time()
     if out is not None:
         out = check_out(out)
+    hook = load_postprocess(scenario.postprocess, source) if scenario.postprocess else None
     system = assemble(scenario, base_dir, source)
     info: dict[str, Any] = {
         "status": "running",
@@ -126,7 +127,7 @@ def run_scenario(
     def fill(folder: Path) -> None:
         frame.to_parquet(folder / "results.parquet", index=False)
         if scenario.postprocess:
-            result.summary = _postprocess(scenario.postprocess, result, folder, source)
+            result.summary = _postprocess(hook, scenario.postprocess, result, folder)
             write_json(folder / "summary.json", result.summary)
         write_json(folder / "run.json", info)
 
@@ -135,12 +136,24 @@ def run_scenario(
     return result
 
 
-def _postprocess(reference: str, result: Result, folder: Path, source: str) -> dict:
-    module, _, name = reference.partition(":")
+def load_postprocess(reference: str, source: str) -> Callable:
+    """The post-processing function ``function(result, folder)`` of a scenario, checked."""
     try:
-        function = getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError, ValueError) as exc:
+        function = load_reference("cosim.postprocess", reference)
+    except KeyError:
+        raise ScenarioError(source, "postprocess", f"'{reference}' is not module:function "
+                            "(nor a registered cosim.postprocess name)") from None
+    except UntrustedReference as exc:
+        raise ScenarioError(source, "postprocess", str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - importing user code may raise anything: one line
         raise ScenarioError(source, "postprocess", f"cannot load '{reference}': {exc}") from None
+    problem = signature_problem(function, 2, "(result, folder)")
+    if problem:
+        raise ScenarioError(source, "postprocess", f"'{reference}' {problem}")
+    return function
+
+
+def _postprocess(function: Callable, reference: str, result: Result, folder: Path) -> dict:
     try:
         return dict(function(result, folder) or {})
     except Exception as exc:  # noqa: BLE001 - report where post-processing broke, as one line

@@ -10,18 +10,25 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import ScenarioError
+from .limits import GRID_TOLERANCE, MAX_STEPS, MAX_YAML_NODES
+from .timegrid import TimeGrid
 
 Number = float | int | bool
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    # every number finite: an infinite duration or latency would allocate without bound
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
+
+
+#: A bound that may be infinite (a one-sided saturation), never NaN.
+Bound = Annotated[float, AllowInfNan(True)]
 
 
 class ComponentSpec(_Strict):
@@ -57,7 +64,7 @@ class LinkSpec(_Strict):
     loss_probability: float = Field(0.0, ge=0, lt=1, description="probability that a sample is lost (hold last)")
     noise_std: float = Field(0.0, ge=0, description="additive Gaussian noise, in the signal's unit")
     quantization: float = Field(0.0, ge=0, description="quantisation step (0: none)")
-    saturation: tuple[float, float] | None = Field(None, description="[min, max] clamp")
+    saturation: tuple[Bound, Bound] | None = Field(None, description="[min, max] clamp (either may be infinite)")
 
     @field_validator("saturation")
     @classmethod
@@ -99,6 +106,30 @@ class Scenario(_Strict):
             if not str(name).isidentifier():
                 raise ValueError(f"name '{name}' is not an identifier (letters, digits, _)")
         return value
+
+    @model_validator(mode="after")
+    def _bounded(self) -> Scenario:
+        """Step count, delays and the time grid within :mod:`cosim.limits` (before any allocation)."""
+        steps = self.duration_s / self.step_s
+        if not steps <= MAX_STEPS:
+            raise _KeyedError(("duration_s",), f"{self.duration_s:g} s is {steps:.3g} steps of step_s={self.step_s:g} s "
+                              f"(at most {MAX_STEPS:.0e})")
+        if round(steps) < 1:
+            raise _KeyedError(("duration_s",), f"{self.duration_s:g} s is shorter than one step (step_s={self.step_s:g} s)")
+        for name, link in self.links.items():
+            for key in ("latency_s", "jitter_s"):
+                value = getattr(link, key)
+                if not value / self.step_s <= MAX_STEPS:
+                    raise _KeyedError(("links", name, key), f"{value:g} s is more than {MAX_STEPS:.0e} steps of "
+                                      f"step_s={self.step_s:g} s")
+        grid, last = TimeGrid(self.start_s, self.step_s), int(round(steps))
+        for n in (0, last - 1):
+            step = grid.time(n + 1) - grid.time(n)
+            if not abs(step - self.step_s) <= GRID_TOLERANCE * self.step_s:
+                raise _KeyedError(("start_s",), f"the clock cannot advance by step_s={self.step_s:g} s at "
+                                  f"t={grid.time(n):g} s (the step there would be {step:g} s): start closer to 0 "
+                                  "or take a longer step")
+        return self
 
     @model_validator(mode="after")
     def _periods_and_order(self) -> Scenario:
@@ -215,14 +246,26 @@ def parse_value(text: str) -> Any:
         return text
 
 
+#: Mappings of named entries: a key below an entry that does not exist is a misspelling.
+_NAMED = {"links": "link", "components": "component"}
+
+
 def apply_overrides(raw: dict, overrides: dict[str, Any], source: str) -> dict:
-    """Return a copy of ``raw`` with ``{"a.b.c": value}`` assignments applied."""
+    """Return a copy of ``raw`` with ``{"a.b.c": value}`` assignments applied.
+
+    A key below a component or link that does not exist (``links.feedbak.latency_s``) is
+    refused, naming the existing ones; a whole new entry can still be given as one value.
+    """
     data = copy.deepcopy(raw)
     for key, value in overrides.items():
         parts = key.split(".")
         node = data
         for i, part in enumerate(parts[:-1]):
             child = node.get(part) if isinstance(node, dict) else None
+            if child is None and i == 1 and parts[0] in _NAMED and isinstance(node, dict):
+                # a misspelt name would otherwise start a new, incomplete entry
+                kind, names = _NAMED[parts[0]], ", ".join(node) or "none"
+                raise ScenarioError(source, f"{parts[0]}.{part}", f"no {kind} '{part}' ({parts[0]}: {names})")
             if child is None:
                 if not isinstance(node, dict):
                     raise ScenarioError(source, ".".join(parts[: i + 1]), "cannot set a key inside a value")
@@ -253,6 +296,42 @@ def _mapping_without_duplicates(loader: _UniqueKeyLoader, node: yaml.MappingNode
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_without_duplicates)
 
 
+class AliasBomb(yaml.YAMLError):
+    """A document whose aliases expand beyond :data:`~cosim.limits.MAX_YAML_NODES` nodes."""
+
+
+def _expanded_size(root: yaml.Node) -> int:
+    """Nodes of ``root`` once every alias is expanded (counted without expanding, stops early)."""
+    sizes: dict[int, int] = {}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if id(node) in sizes:
+            continue
+        if isinstance(node, yaml.ScalarNode):
+            sizes[id(node)] = 1
+            continue
+        children = [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else list(node.value)
+        if not children_done:
+            stack.append((node, True))
+            stack.extend((child, False) for child in children if id(child) not in sizes)
+            continue
+        sizes[id(node)] = 1 + sum(sizes.get(id(child), 0) for child in children)
+        if sizes[id(node)] > MAX_YAML_NODES:
+            return sizes[id(node)]
+    return sizes.get(id(root), 0)
+
+
+def _construct_bounded(self: _UniqueKeyLoader, node: yaml.Node):
+    size = _expanded_size(node)
+    if size > MAX_YAML_NODES:
+        raise AliasBomb(f"aliases expand to more than {MAX_YAML_NODES} values (a YAML bomb?)")
+    return yaml.SafeLoader.construct_document(self, node)
+
+
+_UniqueKeyLoader.construct_document = _construct_bounded
+
+
 def load_raw(path: str | Path) -> dict:
     """Read a YAML mapping, turning I/O and syntax problems into one-line errors."""
     path = Path(path)
@@ -265,6 +344,8 @@ def load_raw(path: str | Path) -> dict:
         raise ScenarioError(source, "", f"cannot read the file ({exc.__class__.__name__})") from None
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except AliasBomb as exc:
+        raise ScenarioError(source, "", f"not accepted: {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""

@@ -16,8 +16,10 @@ from pathlib import Path
 from .component import Component, ComponentError
 from .components import FmuComponent, available, builtin_fmu, native_class
 from .errors import ScenarioError
+from .limits import MAX_BUFFER_BYTES, byte_size
 from .links import LinkTiming
 from .scenario import LinkSpec, Scenario
+from .trust import UntrustedReference
 
 
 @dataclass
@@ -76,7 +78,9 @@ def load_component(name: str, spec, base_dir: Path, source: str, build_dir: Path
                 source, f"{key}.native",
                 f"'{spec.native}' is not a native component (registered: {_short(available('cosim.native'))}; or module:Class)",
             ) from None
-        except (ImportError, AttributeError) as exc:
+        except (TypeError, UntrustedReference) as exc:
+            raise ScenarioError(source, f"{key}.native", str(exc)) from None
+        except Exception as exc:  # noqa: BLE001 - importing user code may raise anything: one line
             raise ScenarioError(source, f"{key}.native", f"cannot load '{spec.native}': {exc}") from None
         try:
             return cls(**spec.options), None
@@ -252,7 +256,31 @@ def _check(scenario: Scenario, components: dict[str, Component], source: str):
         if not hits:
             raise ScenarioError(source, f"record.signals[{i}]", f"'{pattern}' matches no input or output")
         recorded.extend(h for h in hits if h not in recorded)
+    _check_memory(scenario, links, recorded, source)
     return links, recorded
+
+
+def _check_memory(scenario: Scenario, links: list[ResolvedLink], recorded: list, source: str) -> None:
+    """The recorded table and the link buffers fit in :data:`~cosim.limits.MAX_BUFFER_BYTES`.
+
+    Both are allocated whole when the run starts; this names the key that makes them too big.
+    """
+    steps = int(round(scenario.duration_s / scenario.step_s))
+    every = int(round((scenario.record.period_s or scenario.step_s) / scenario.step_s))
+    table = (steps // every + 1) * (len(recorded) + 1) * 8
+    buffers = {link.name: (link.timing.delay_steps + link.timing.jitter_steps + 1) * (8 * len(link.source_vars) + 16)
+               for link in links}
+    total = table + sum(buffers.values())
+    if total <= MAX_BUFFER_BYTES:
+        return
+    limit = byte_size(MAX_BUFFER_BYTES)
+    if table >= max(buffers.values(), default=0):
+        raise ScenarioError(source, "duration_s", f"recording {len(recorded)} signals over {steps} steps needs "
+                            f"{byte_size(table)} (at most {limit}): record fewer signals or a longer record.period_s")
+    name = max(buffers, key=buffers.get)
+    key = "jitter_s" if links[[link.name for link in links].index(name)].timing.jitter_steps > 0 else "latency_s"
+    raise ScenarioError(source, f"links.{name}.{key}", f"the link's buffer needs {byte_size(buffers[name])} "
+                        f"(at most {limit} for the whole run)")
 
 
 def _unit(unit: str | None) -> str:

@@ -24,6 +24,12 @@ def validate_fmu_file(path: Path) -> list[str]:
         return ["file not found"]
     if not zipfile.is_zipfile(path):
         return ["not an FMU (not a zip archive)"]
+    from .fmu_archive import ArchiveError, check_fmu_archive
+
+    try:
+        check_fmu_archive(path)
+    except ArchiveError as exc:
+        return [f"unsafe FMU archive: {exc}"]
     try:
         problems = list(validate_fmu(str(path)))
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions for broken files
@@ -35,7 +41,7 @@ def validate_fmu_file(path: Path) -> list[str]:
     try:
         component = FmuComponent(path, "validate")
     except ComponentError as exc:
-        return [str(exc)]
+        return [str(exc).removeprefix(f"{path}: ")]
     identifier = component.description.coSimulation.modelIdentifier
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()

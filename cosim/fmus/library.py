@@ -164,6 +164,18 @@ def _reject_unknown(options: dict, known: dict, what: str) -> dict:
     return {**known, **options}
 
 
+def _check_numbers(options: dict, what: str, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = ()) -> dict:
+    """Every option a finite number (``positive`` ones > 0, ``non_negative`` ones ≥ 0); ValueError."""
+    for name, value in options.items():
+        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+            raise ValueError(f"{what}: option {name} must be a finite number (got {value!r})")
+        if name in positive and not value > 0:
+            raise ValueError(f"{what}: option {name} must be > 0 (got {value!r})")
+        if name in non_negative and not value >= 0:
+            raise ValueError(f"{what}: option {name} must be >= 0 (got {value!r})")
+    return options
+
+
 _DEMO_PLANT_OPTIONS = {
     "mass_kg": 1.0,
     "stiffness_n_per_m": 20.0,
@@ -180,7 +192,8 @@ def demo_plant_spec(**options) -> FmuSpec:
     Input ``force`` (N); outputs ``position`` (m), ``velocity`` (m/s). Options (build-time
     constants): see ``_DEMO_PLANT_OPTIONS``.
     """
-    o = _reject_unknown(options, _DEMO_PLANT_OPTIONS, "demo_plant")
+    o = _check_numbers(_reject_unknown(options, _DEMO_PLANT_OPTIONS, "demo_plant"), "demo_plant",
+                       positive=("mass_kg", "sample_period_s"), non_negative=("stiffness_n_per_m", "damping_n_s_per_m"))
     m, k, c = o["mass_kg"], o["stiffness_n_per_m"], o["damping_n_s_per_m"]
     sys = control.ss([[0.0, 1.0], [-k / m, -c / m]], [[0.0], [1.0 / m]], np.eye(2), np.zeros((2, 1)))
     return lti_spec(
@@ -217,7 +230,8 @@ def demo_controller_spec(**options) -> FmuSpec:
     integral ``z_{k+1} = z_k + Ts e_k`` (m s). Gains, setpoint and limit are FMU parameters
     whose start values are the options.
     """
-    o = _reject_unknown(options, _DEMO_CONTROLLER_OPTIONS, "demo_controller")
+    o = _check_numbers(_reject_unknown(options, _DEMO_CONTROLLER_OPTIONS, "demo_controller"), "demo_controller",
+                       positive=("sample_period_s",), non_negative=("force_limit_n",))
     ts = float(o["sample_period_s"])
     z = casadi.SX.sym("z")
     u = casadi.SX.sym("u", 2)

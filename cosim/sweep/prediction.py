@@ -11,7 +11,6 @@ disagree is written to ``disagreements.json`` and ``.csv``.
 
 from __future__ import annotations
 
-import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,18 +45,29 @@ def design_grid(plan: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
     return grid.reset_index(drop=True)
 
 
-def load_hook(reference: str, source: str):
-    """The function named ``module:function``; a ScenarioError if it does not load."""
-    module, _, name = reference.partition(":")
+def load_hook(reference: str, source: str, options: dict | None = None):
+    """The function named ``module:function`` (or a registered ``cosim.prediction`` name), checked
+    to take ``(grid, **options)``; a ScenarioError if it does not load or cannot."""
+    from ..trust import UntrustedReference, load_reference, signature_problem
+
+    key = "prediction.function"
     try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise ScenarioError(source, "prediction.function", f"cannot load '{reference}': {exc}") from None
+        function = load_reference("cosim.prediction", reference)
+    except KeyError:
+        raise ScenarioError(source, key, f"'{reference}' is not module:function (nor a registered name)") from None
+    except UntrustedReference as exc:
+        raise ScenarioError(source, key, str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - importing user code may raise anything: one line
+        raise ScenarioError(source, key, f"cannot load '{reference}': {exc}") from None
+    problem = signature_problem(function, 1, "(grid, **options)", options)
+    if problem:
+        raise ScenarioError(source, key, f"'{reference}' {problem}")
+    return function
 
 
 def predict(reference: str, options: dict, grid: pd.DataFrame, source: str) -> Prediction:
     """Call the hook on ``grid`` and check its answer."""
-    answer = load_hook(reference, source)(grid, **options)
+    answer = load_hook(reference, source, options)(grid, **options)
     points, boundary = answer if isinstance(answer, tuple) else (answer, None)
     if "stable" not in points:
         raise ScenarioError(source, "prediction.function", f"'{reference}' returned no 'stable' column")

@@ -34,6 +34,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
+from ..limits import MAX_RUNS
 from ..scenario import apply_overrides, format_key, load_raw, validate
 from .expressions import check_expression
 
@@ -42,7 +43,7 @@ RESERVED = ("run_index", "key", "replicate", "seed", "status", "error", "wall_s"
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class AxisSpec(_Strict):
@@ -57,7 +58,7 @@ class AxisSpec(_Strict):
     key: str | list[str] = Field(description="dotted scenario key(s) set to the axis value")
     values: list[Any] | dict[str, Any] | None = Field(None, description="the values, or label: value")
     range: tuple[float, float] | None = Field(None, description="[low, high] for sampled designs or a grid of num points")
-    num: int | None = Field(None, ge=1, description="grid points over range (grid design)")
+    num: int | None = Field(None, ge=1, le=MAX_RUNS, description="grid points over range (grid design)")
     unit: str = Field("", description="unit shown on the maps")
 
     @field_validator("key")
@@ -132,9 +133,9 @@ class SweepSpec(_Strict):
     base: str = Field(description="base scenario file, relative to the sweep file")
     set: dict[str, Any] = Field(default_factory=dict, description="fixed overrides of the base scenario")
     design: Literal["grid", "random", "lhs"] = "grid"
-    samples: int | None = Field(None, ge=1, description="design points of a random or lhs design")
+    samples: int | None = Field(None, ge=1, le=MAX_RUNS, description="design points of a random or lhs design")
     seed: int = Field(0, ge=0, description="sweep seed: design sampling and each run's scenario seed")
-    replicates: int = Field(1, ge=1, description="runs per design point, each with its own seed")
+    replicates: int = Field(1, ge=1, le=MAX_RUNS, description="runs per design point, each with its own seed")
     timeout_s: float = Field(300.0, gt=0, description="wall-clock limit of one run")
     axes: dict[str, AxisSpec] = Field(min_length=1)
     group: dict[str, AxisSpec] = Field(default_factory=dict, max_length=1,
@@ -187,6 +188,16 @@ class SweepSpec(_Strict):
         for name, axis in self.group.items():
             if axis.range is not None and axis.num is None:
                 raise _Keyed(("group", name, "num"), "a range group axis needs 'num'")
+        runs = self.samples or 1
+        if self.design == "grid":
+            for axis in self.axes.values():
+                runs *= axis.num if axis.range is not None else len(axis.values)
+        for axis in self.group.values():
+            runs *= axis.num if axis.range is not None else len(axis.values)
+        runs *= self.replicates
+        if runs > MAX_RUNS:
+            raise _Keyed(("replicates",) if self.replicates > 1 else ("axes",),
+                         f"the sweep plans {runs:.3g} runs (at most {MAX_RUNS})")
         clash = set(self.axes) & set(self.group)
         if clash:
             raise _Keyed(("group",), f"'{sorted(clash)[0]}' is both an axis and the group")
@@ -318,20 +329,19 @@ def check_assembly(spec: SweepSpec, fixed: dict, base_file: Path, source: str) -
 
 
 def check_hooks(spec: SweepSpec, fixed: dict, source: str) -> None:
-    """The post-processing and prediction functions load (before hours of runs, not after)."""
-    import importlib
+    """The post-processing and prediction functions load and take their arguments (before hours
+    of runs, not after)."""
+    from ..run import load_postprocess
+    from .prediction import load_hook
 
-    hooks = [("set.postprocess" if "postprocess" in spec.set else "base.postprocess", fixed.get("postprocess"))]
-    if spec.prediction is not None:
-        hooks.append(("prediction.function", spec.prediction.function))
-    for key, reference in hooks:
-        if not reference:
-            continue
-        module, _, name = str(reference).partition(":")
+    key = "set.postprocess" if "postprocess" in spec.set else "base.postprocess"
+    if fixed.get("postprocess"):
         try:
-            getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError, ValueError) as exc:
-            raise ScenarioError(source, key, f"cannot load '{reference}': {exc}") from None
+            load_postprocess(str(fixed["postprocess"]), source)
+        except ScenarioError as exc:
+            raise ScenarioError(source, key, exc.message) from None
+    if spec.prediction is not None:
+        load_hook(spec.prediction.function, source, spec.prediction.options)
 
 
 def _endpoints(axis: AxisSpec) -> list[Any]:

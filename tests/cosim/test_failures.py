@@ -83,7 +83,7 @@ def test_a_failed_rerun_replaces_a_complete_result_atomically(failing_fmu, tmp_p
     bad = validate(scenario_with({"fmu": str(failing_fmu)}), "s.yaml")
     with pytest.raises(RunError):
         run_scenario(bad, tmp_path, "s.yaml", out)
-    assert sorted(p.name for p in out.iterdir()) == ["run.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-result.json", "run.json"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")], "no temporary folders left"
 
 
