@@ -138,7 +138,7 @@ def cmd_validate(args) -> int:
     for problem in problems:
         print(f"{args.fmu}: {problem}", file=sys.stderr)
     if problems:
-        return 1
+        return 2
     console.print(f"{args.fmu}: valid")
     return 0
 

@@ -349,6 +349,6 @@ def native_class(reference: str) -> type[Component]:
 
     cls = load_reference("cosim.native", reference)
     if not (isinstance(cls, type) and issubclass(cls, Component)):
-        raise TypeError(f"'{reference}' is a {type(cls).__name__}, not a component class "
-                        "(a subclass of cosim.component.Component)")
+        what = "a class that is not" if isinstance(cls, type) else f"a {type(cls).__name__}, not"
+        raise TypeError(f"'{reference}' is {what} a component (a subclass of cosim.component.Component)")
     return cls

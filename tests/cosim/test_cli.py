@@ -22,7 +22,7 @@ def test_validate_rejects_a_broken_archive(tmp_path, capsys):
     broken = tmp_path / "broken.fmu"
     with zipfile.ZipFile(broken, "w") as archive:
         archive.writestr("modelDescription.xml", "<fmiModelDescription/>")
-    assert main(["validate", str(broken)]) == 1
+    assert main(["validate", str(broken)]) == 2
     assert capsys.readouterr().err.startswith(f"{broken}: ")
 
 
