@@ -1,7 +1,8 @@
 """The ``cosim`` command: each verb maps to one library function.
 
-Exit codes: 0 success, 1 a run or build failed, 2 bad input (scenario, FMU, arguments).
-Errors are printed as one line on stderr, never as a traceback.
+Exit codes: 0 success, 1 a run or build failed, 2 bad input (scenario, FMU, arguments),
+3 a component crashed (a fatal signal or an exit inside an FMU), 4 a run timed out,
+130 interrupted (Ctrl-C). Errors are printed as one line on stderr, never as a traceback.
 """
 
 from __future__ import annotations
@@ -39,20 +40,33 @@ def cmd_run(args) -> int:
 
     from .run import run_scenario
     from .scenario import load_scenario
+    from .supervise import run_supervised
 
     console = _console(args.quiet)
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
     name = scenario.name or Path(args.scenario).stem
     out = Path(args.out) if args.out else Path("results") / name
+    timeout = args.timeout if args.timeout is not None else scenario.timeout_s
+    if timeout is not None and not (0 < timeout < float("inf")):
+        raise ScenarioError("--timeout", str(timeout), "expected a positive number of seconds")
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                TextColumn("t={task.fields[t]:.3f} s"), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True, disable=args.quiet) as bar:
-        task = bar.add_task(name, total=1.0, t=scenario.start_s)
+    bar = Progress(*columns, console=console, transient=True, disable=args.quiet)
+    task = bar.add_task(name, total=1.0, t=scenario.start_s)
 
-        def progress(n: int, total: int) -> None:
-            bar.update(task, completed=n / max(total, 1), t=scenario.start_s + n * scenario.step_s)
+    def progress(n: int, total: int) -> None:
+        bar.update(task, completed=n / max(total, 1), t=scenario.start_s + n * scenario.step_s)
 
-        result = run_scenario(scenario, base_dir, args.scenario, out, progress, profile=args.profile)
+    try:
+        if args.in_process:
+            with bar:
+                result = run_scenario(scenario, base_dir, args.scenario, out, progress, profile=args.profile)
+        else:
+            # the bar's thread starts after the fork: the child inherits no lock it holds
+            result = run_supervised(scenario, base_dir, args.scenario, out, timeout, progress,
+                                    profile=args.profile, started=bar.start)
+    finally:
+        bar.stop()
     info = result.info
     console.print(
         f"[green]complete[/]: {scenario.duration_s:g} s simulated in {info['stepping_s']:.2f} s "
@@ -290,6 +304,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("--profile", action="store_true", help="time each component's steps")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="wall-clock limit of the run (default: the scenario's timeout_s, or none)")
+    p.add_argument("--in-process", action="store_true",
+                   help="step the components in this process (no crash isolation, no timeout; for trusted FMUs)")
     _trust_argument(p)
     p.set_defaults(handler=cmd_run)
 

@@ -115,14 +115,27 @@ class Master:
         results; ``kernel=False`` forces the Python loop.
     """
 
-    def __init__(self, system: System, profile: bool = False, kernel: bool | None = None):
+    def __init__(self, system: System, profile: bool = False, kernel: bool | None = None, watch=None):
         self.system = system
         self.scenario = system.scenario
         self.profile = profile
         self.kernel = kernel
+        #: A :class:`cosim.supervise.Watch` when a supervising process watches this run: the
+        #: master tells it where it is and records into its table on disk.
+        self.watch = watch
         self.stats = RunStats()
         #: True when the last :meth:`run` stepped in the compiled kernel.
         self.used_kernel = False
+        self._recorder: Recorder | None = None
+        self._active_kernel: compiled.KernelRun | None = None
+
+    def partial_frame(self):
+        """The rows recorded before a run failed (None before recording started)."""
+        if self._recorder is None:
+            return None
+        if self._active_kernel is not None:
+            self._recorder._count = self._active_kernel.rows_done
+        return self._recorder.frame()
 
     def _period_steps(self, name: str) -> int:
         return int(round(self.scenario.period_of(name) / self.scenario.step_s))
@@ -153,6 +166,8 @@ class Master:
                 if link.target == name and link.source in initial_outputs:
                     for s_var, d_var in zip(link.source_vars, link.target_vars):
                         start_inputs[d_var] = initial_outputs[link.source][s_var]
+            if self.watch is not None:
+                self.watch.setting_up(list(system.components).index(name))
             try:
                 _setup(comp, t0, spec.parameters, start_inputs)
                 values = np.zeros(len(out_names))
@@ -253,13 +268,18 @@ class Master:
             names.append(f"{comp_name}.{var}")
         out_cols, out_idx = np.array(out_cols, dtype=np.int64), np.array(out_idx, dtype=np.int64)
         in_cols, in_idx = np.array(in_cols, dtype=np.int64), np.array(in_idx, dtype=np.int64)
-        recorder = Recorder(names, total_steps // record_every + 1)
+        watch = self.watch
+        recorder = Recorder(names, total_steps // record_every + 1, None if watch is None else watch.table_path)
+        self._recorder = recorder
         row = np.zeros(len(names))
+        if watch is not None:
+            watch.stepping([slot.name for slot in order], names, record_every)
 
         kernel = self._kernel_for(
             order, impaired, total_steps, jacobi, single_rate, record_every,
             (out_cols, out_idx, in_cols, in_idx), recorder, pending, scratch)
         self.used_kernel = kernel is not None
+        self._active_kernel = kernel
         self.stats.setup_s = wallclock.perf_counter() - start_clock
         component_time = {n: 0.0 for n in slots}
         report_every = max(1, total_steps // 200)
@@ -279,6 +299,13 @@ class Master:
             slot.read()
             if profile:
                 component_time[slot.name] += clock() - started
+
+        if watch is not None:
+            where, position, unwatched = watch.where, {slot.name: i for i, slot in enumerate(order)}, advance
+
+            def advance(slot: _Slot, n: int, t: float) -> None:  # noqa: F811 - the watched variant
+                where[1], where[2] = position[slot.name], n
+                unwatched(slot, n, t)
 
         stepping_start = clock()
         n = 0
@@ -392,6 +419,7 @@ class Master:
             {"inputs": self.inputs, "published": self.published, "scratch": scratch, "pending": pending},
             self.grid, total_steps, jacobi, single_rate, record_every,
             out_cols, out_idx, in_cols, in_idx, recorder._data, natives=natives, profile=self.profile,
+            where=None if self.watch is None else self.watch.where,
         )
 
     @staticmethod

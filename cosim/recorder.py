@@ -28,11 +28,15 @@ class Recorder:
         Column names, without ``time``.
     rows : int
         Number of rows that will be recorded.
+    path : Path, optional
+        Keep the table in this file (memory-mapped) rather than in private memory, so that
+        the rows recorded so far survive the process (a supervisor reads them after a crash).
     """
 
-    def __init__(self, columns: list[str], rows: int):
+    def __init__(self, columns: list[str], rows: int, path: Path | None = None):
         self.columns = columns
-        self._data = np.empty((rows, len(columns) + 1))
+        shape = (rows, len(columns) + 1)
+        self._data = np.empty(shape) if path is None else np.lib.format.open_memmap(path, "w+", np.float64, shape)
         self._count = 0
 
     def record(self, time: float, values: np.ndarray) -> None:

@@ -67,14 +67,17 @@ def run_scenario(
     progress: Callable[[int, int], None] | None = None,
     profile: bool = False,
     kernel: bool | None = None,
+    watch=None,
 ) -> Result:
     """Run a validated scenario; write ``out`` (atomically) when given.
 
     ``profile`` and ``kernel`` go to :class:`~cosim.master.Master` (``kernel=False`` forces
-    the master's Python loop; None follows ``cosim.master.USE_KERNEL``).
+    the master's Python loop; None follows ``cosim.master.USE_KERNEL``); ``watch`` is set by
+    :mod:`cosim.supervise` when this runs in a supervised child process.
 
     Raises :class:`ScenarioError` for problems found before stepping and :class:`RunError`
-    when the run fails (after writing a ``run.json`` marked failed, if ``out`` is given).
+    when the run fails (after writing, if ``out`` is given, a ``run.json`` marked failed and
+    the rows recorded until then).
     """
     started = time.time()
     if out is not None:
@@ -100,16 +103,20 @@ def run_scenario(
         "machine": _machine(),
         "started": started,
     }
-    master = Master(system, profile=profile, kernel=kernel)
+    if watch is not None:
+        watch.started(info)
+    master = Master(system, profile=profile, kernel=kernel, watch=watch)
     try:
         frame, stats = master.run(progress)
     except RunError as exc:
         info.update(status="failed", error=str(exc), wall_s=time.time() - started)
         if out is not None:
-            write_result_folder(out, lambda tmp: write_json(tmp / "run.json", info))
+            write_failed_run(out, info, master.partial_frame())
         raise
     finally:
         system.close()
+    if watch is not None:
+        watch.writing()
     info.update(
         status="complete",
         wall_s=time.time() - started,
@@ -134,6 +141,18 @@ def run_scenario(
     if out is not None:
         result.folder = write_result_folder(out, fill)
     return result
+
+
+def write_failed_run(out: Path, info: dict, frame: pd.DataFrame | None) -> Path:
+    """A failed run's folder: ``run.json`` (status, error) and the rows recorded before it failed."""
+    info = {**info, "rows_recorded": 0 if frame is None else len(frame)}
+
+    def fill(folder: Path) -> None:
+        if frame is not None and len(frame):
+            frame.to_parquet(folder / "results.parquet", index=False)
+        write_json(folder / "run.json", info)
+
+    return write_result_folder(out, fill)
 
 
 def load_postprocess(reference: str, source: str) -> Callable:

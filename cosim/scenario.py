@@ -98,6 +98,9 @@ class Scenario(_Strict):
     postprocess: str | None = Field(
         None, description="module:function(result, folder) -> summary dict, run after a successful run"
     )
+    # a wall-clock limit, not part of what is simulated: left out of run.json's scenario and of
+    # sweep run keys (a sweep has its own timeout_s)
+    timeout_s: float | None = Field(None, gt=0, exclude=True, description="wall-clock limit of `cosim run` (s)")
 
     @field_validator("components", "links")
     @classmethod

@@ -65,6 +65,7 @@ class _System(ctypes.Structure):
         ("stop_step", ctypes.c_int64), ("stop_comp", ctypes.c_int64),
         ("fail_call", ctypes.c_int64), ("fail_status", ctypes.c_int64),
         ("native", _I64P), ("profile", ctypes.c_int64), ("component_s", _F64P),
+        ("where", _I64P),
     ]
 
 
@@ -187,11 +188,14 @@ class KernelRun:
         kernel (FAILED) and is kept in :attr:`native_error`.
     profile : bool
         Accumulate each component's seconds in :attr:`component_s`.
+    where : int64 array or None
+        Written before each communication step: ``where[1]`` the component's index in
+        ``components``, ``where[2]`` the base step (read by a supervisor if the process dies).
     """
 
     def __init__(self, library, components, in_vr, out_vr, in_slices, out_slices, period_steps, period_s,
                  gathers, links, buffers, grid, total_steps, jacobi, single_rate, record_every,
-                 out_cols, out_idx, in_cols, in_idx, table, natives=None, profile=False):
+                 out_cols, out_idx, in_cols, in_idx, table, natives=None, profile=False, where=None):
         natives = list(natives) if natives is not None else [None] * len(components)
         if any(natives):
             library = holding_gil(library)
@@ -293,6 +297,9 @@ class KernelRun:
         s.in_cols, s.in_idx = ints(in_cols), ints(in_idx)
         s.table = floats(table)
         s.rows_done = 0
+        if where is not None:
+            keep.append(where)
+            s.where = _pointer(where, _I64P)
         self._keep = keep
         self._system = s
 

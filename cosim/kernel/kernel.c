@@ -109,6 +109,9 @@ typedef struct {
     /* profile = 1: seconds spent in each component's communication steps, accumulated */
     int64_t profile;
     double *component_s;
+    /* where (may be NULL): where[1] = the component being stepped, where[2] = its step, written
+       before each communication step, in memory a supervising process reads if this one dies */
+    volatile int64_t *where;
 } kernel_system;
 
 /* 1 when every value is finite and small enough for Python's sum check to pass for sure. */
@@ -170,6 +173,10 @@ static int communicate(kernel_system *s, int64_t c, double t, int64_t n)
     const int64_t ni = s->in_count[c], no = s->out_count[c];
     /* t_{n+k} - t_n: t + step is the next grid point exactly */
     const double step = time_at(s, n + s->period_steps[c]) - t;
+    if (s->where) {
+        s->where[1] = c;
+        s->where[2] = n;
+    }
     if (s->native[c]) {
         status = ((native_step_fn)s->do_step[c])(c, t, step);
         if (status) goto failed_step;

@@ -65,7 +65,11 @@ def test_fmu_error_names_component_time_and_status(failing_fmu, tmp_path):
     assert "\n" not in message
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "failed" and info["error"] == message
-    assert not (out / "results.parquet").exists()
+    # the rows recorded before the failure are kept: steps 0 to 5 ms, complete
+    import pandas as pd
+
+    frame = pd.read_parquet(out / "results.parquet")
+    assert info["rows_recorded"] == len(frame) == 6 and frame["time"].iloc[-1] == 0.005
 
 
 def test_nan_output_stops_the_run(tmp_path):
@@ -83,7 +87,8 @@ def test_a_failed_rerun_replaces_a_complete_result_atomically(failing_fmu, tmp_p
     bad = validate(scenario_with({"fmu": str(failing_fmu)}), "s.yaml")
     with pytest.raises(RunError):
         run_scenario(bad, tmp_path, "s.yaml", out)
-    assert sorted(p.name for p in out.iterdir()) == [".cosim-result.json", "run.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-result.json", "results.parquet", "run.json"]
+    assert json.loads((out / "run.json").read_text())["status"] == "failed"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")], "no temporary folders left"
 
 
