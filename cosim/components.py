@@ -276,6 +276,38 @@ def available(group: str) -> list[str]:
     return sorted({ep.name for ep in entry_points(group=group)})
 
 
+def sources_sha256(roots, digest=None) -> str:
+    """Hex SHA-256 over every ``.py``, ``.c`` and ``.h`` file below ``roots`` (names and bytes).
+
+    ``roots`` are folders or single files; the walk is sorted so the hash is the same on every
+    machine that has the same sources.
+    """
+    digest = digest or hashlib.sha256()
+    for root in sorted(Path(r) for r in roots):
+        files = [root] if root.is_file() else sorted(root.rglob("*"))
+        for path in files:
+            if path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root.parent if root.is_file() else root)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _package_roots(module_name: str) -> set[Path]:
+    """The folders of ``module_name``'s top-level package (or its file, for a lone module)."""
+    top = importlib.import_module(module_name.split(".")[0])
+    return {Path(p) for p in getattr(top, "__path__", None) or [top.__file__]}
+
+
+def native_fingerprint(cls: type) -> str:
+    """Fingerprint of a native component class: the sources of its whole top-level package.
+
+    A native component's result depends on every module its class uses (the body's plant, its
+    Exudyn model, the tables), not only on the file defining the class, so the hash covers the
+    package the class lives in.
+    """
+    return "native:" + sources_sha256(_package_roots(cls.__module__))
+
+
 def _source_fingerprint(module_name: str) -> str:
     """Hash of every source file of ``module_name``'s top-level package and of the builder.
 
@@ -288,17 +320,10 @@ def _source_fingerprint(module_name: str) -> str:
     from . import fmus
     from .fmus.builder import _compiler_version
 
-    top = importlib.import_module(module_name.split(".")[0])
-    roots = {Path(fmus.__file__).parent}
-    roots.update(Path(p) for p in getattr(top, "__path__", [Path(top.__file__).parent]))
+    roots = {Path(fmus.__file__).parent} | _package_roots(module_name)
     digest = hashlib.sha256(" ".join((casadi.__version__, np.__version__, scipy.__version__,
                                       _compiler_version())).encode())
-    for root in sorted(roots):
-        for path in sorted(root.rglob("*")):
-            if path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
-                digest.update(str(path.relative_to(root)).encode())
-                digest.update(path.read_bytes())
-    return digest.hexdigest()
+    return sources_sha256(roots, digest)
 
 
 def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Path | None = None) -> Path:

@@ -1,7 +1,8 @@
 """Resolving planned runs into tasks, each keyed by what defines its result.
 
 A run's key is a SHA-256 over its resolved scenario (every default filled in, seed included)
-and the SHA-256 of each component's FMU (or of a native component's source file). Two runs
+and the SHA-256 of each component's FMU (or of the sources of a native component's whole
+package, so that editing any module it uses makes its runs new). Two runs
 with the same key produce the same result, so the store never computes a key twice and a
 changed FMU makes every run that uses it new.
 """
@@ -9,13 +10,12 @@ changed FMU makes every run that uses it new.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..components import builtin_fmu, file_sha256, native_class
+from ..components import builtin_fmu, file_sha256, native_class, native_fingerprint
 from ..errors import ScenarioError
 from ..scenario import apply_overrides, validate
 from ..system import load_component
@@ -80,10 +80,10 @@ class Fingerprints:
     def _compute(self, name: str, spec: dict) -> str:
         if spec.get("native"):
             try:
-                module_file = inspect.getsourcefile(native_class(spec["native"]))
+                cls = native_class(spec["native"])
             except Exception as exc:  # noqa: BLE001 - one line naming the component
                 raise ScenarioError(self.source, f"components.{name}.native", f"cannot load '{spec['native']}': {exc}") from None
-            return "native:" + file_sha256(Path(module_file))
+            return native_fingerprint(cls)
         fmu = spec["fmu"]
         if fmu.startswith("builtin:"):
             try:
