@@ -105,6 +105,12 @@ def cmd_info(args) -> int:
             table.add_row(name, comp.kind, f"{scenario.period_of(name) * 1e3:g} ms", count("input"), count("output"),
                           count("parameter"), comp.notes)
         console.print(table)
+        if scenario.values:
+            console.print("[bold]values[/]: " + ", ".join(f"{k} = {v:g}" for k, v in scenario.values.items()))
+        for name, spec in scenario.components.items():
+            given = {**spec.options, **spec.parameters}
+            if given:
+                console.print(f"[bold]{name}[/]: " + ", ".join(f"{k} = {v}" for k, v in given.items()), soft_wrap=True)
         links = Table(title="links")
         for col in ("name", "from → to", "signals", "latency", "impairments"):
             links.add_column(col)

@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import ScenarioError
+from .values import resolve as resolve_values
 
 Number = float | int | bool
 
@@ -83,6 +84,9 @@ class Scenario(_Strict):
     duration_s: float = Field(gt=0)
     start_s: float = 0.0
     seed: int = Field(0, ge=0)
+    values: dict[str, Number] = Field(
+        default_factory=dict, description="named values (numbers or ${expressions}) that components refer to as $name"
+    )
     algorithm: Literal["jacobi", "gauss-seidel"] = "jacobi"
     order: list[str] | None = Field(None, description="Gauss–Seidel order; default: derived from the links")
     components: dict[str, ComponentSpec] = Field(min_length=1)
@@ -278,7 +282,11 @@ def load_raw(path: str | Path) -> dict:
 
 
 def validate(data: dict, source: str) -> Scenario:
-    """Validate a raw mapping against the schema; the first problem becomes a ScenarioError."""
+    """Validate a raw mapping against the schema; the first problem becomes a ScenarioError.
+
+    Named values (:mod:`cosim.values`) are resolved first, so the schema sees numbers.
+    """
+    data = resolve_values(data, source)
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:

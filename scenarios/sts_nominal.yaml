@@ -7,6 +7,9 @@ description: >-
 step_s: 0.001
 duration_s: 4.0
 seed: 0
+# The subject and the chair, stated once: the body, the controller's internal model (and for the
+# PD the seated start its path is planned from), the report and the prediction all read these.
+values: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45, knee_angle_rad: 1.95}
 components:
   body:
     native: body
@@ -14,10 +17,10 @@ components:
     # 23 cm behind the knee): the CoM can then be brought over the feet before seat-off with a
     # moderate trunk lean. With the thighs flat and the shanks almost vertical (the default) the
     # CoM is far behind the heel and the QP law keeps the subject seated.
-    parameters: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45, knee_angle_rad: 1.95}
+    parameters: {mass_kg: $mass_kg, height_m: $height_m, seat_height_m: $seat_height_m, knee_angle_rad: $knee_angle_rad}
   controller:
     fmu: builtin:qp_controller
-    options: {mass_kg: 92.0, height_m: 1.93}  # the controller's own body model
+    options: {mass_kg: $mass_kg, height_m: $height_m}  # the controller's own body model: the subject's
     period_s: 0.001
   plate:
     fmu: builtin:forceplate

@@ -377,6 +377,115 @@ def seat_contact_point(params: BodyParameters, q: np.ndarray) -> np.ndarray:
     return hip - params.seat_contact_from_hip_m * _axis(thigh_angle) + params.seat_contact_offset_m * below_thigh
 
 
+def knee_height_m(params: BodyParameters) -> float:
+    """Height of the knee joint above the ground when standing, m (ankle height plus shank)."""
+    return params.ankle_height_m + params.shank.length_m
+
+
+#: Range of the seated thigh's slope from horizontal that a foot-placement start accepts, rad:
+#: the hip at most this far above the knee (a high seat, sitting on its front edge) ...
+MAX_THIGH_DOWN_SLOPE_RAD = 1.1
+#: ... or below it (a low seat).
+MAX_THIGH_UP_SLOPE_RAD = 0.7
+#: Largest seated knee flexion a foot-placement start accepts, rad (about 143 degrees).
+MAX_SEATED_KNEE_RAD = 2.5
+
+
+def seated_posture_from_feet(params: BodyParameters, seat_height_m: float, ankle_behind_knee_m: float,
+                             trunk_angle_rad: float = 0.0, seat_depth_m: float | None = None,
+                             seat_sphere_radius_m: float = 0.0) -> np.ndarray:
+    """Joint angles of the seated start from what a lab measures: seat height and foot placement.
+
+    Parameters
+    ----------
+    params : BodyParameters
+    seat_height_m : float
+        Seat surface above the ground, m.
+    ankle_behind_knee_m : float
+        Horizontal distance of the ankle joint behind the knee joint, m (0: shanks vertical;
+        people rise with their feet drawn back, typically 0-15 cm).
+    trunk_angle_rad : float
+        Absolute HAT angle, rad (0 upright, < 0 leaning forward).
+    seat_depth_m : float, optional
+        How far the seat reaches ahead of the buttock contact, m. The thigh underside must not
+        sink into the seat by more than ``THIGH_SOFT_TISSUE_M`` over that length. Default: the
+        subject sits as far forward on the seat as the slope of the thighs needs.
+    seat_sphere_radius_m : float
+        The buttock as a sphere of this radius, m, whose centre lies that far inside the thigh
+        from the contact point (the body's seat contact): its lowest point is put on the seat.
+        With a sloping thigh it lies below the contact point; 0: the contact point itself.
+
+    Returns
+    -------
+    q0 : (3,) rad
+        ``(q_ankle, q_knee, q_hip)`` with the feet flat, the ankle ``ankle_behind_knee_m``
+        behind the knee and the seat contact point at ``seat_height_m``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the quantity to change and in which direction, when the body cannot
+        sit so (the feet cannot reach the floor, the knees would fold beyond
+        ``MAX_SEATED_KNEE_RAD``, the thighs would slope beyond their limits).
+
+    Notes
+    -----
+    The ankle offset fixes the shank angle (``sin q_ankle = −d / l_shank``), which fixes the
+    knee; the thigh's absolute angle θ then solves ``y_knee + (l_thigh − s) cos θ − o sin θ
+    = seat height`` in closed form (``s``, ``o``: the buttock point's distance from the hip along
+    the thigh and its offset below the axis).
+    """
+    for name, value in (("seat_height_m", seat_height_m), ("ankle_behind_knee_m", ankle_behind_knee_m),
+                        ("trunk_angle_rad", trunk_angle_rad)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f"{name} must be a finite number (got {value!r})")
+    if seat_height_m <= 0.0:
+        raise ValueError(f"seat_height_m must be > 0 m (got {seat_height_m!r})")
+    shank = params.shank.length_m
+    largest = 0.9 * shank
+    if not -0.5 * shank <= ankle_behind_knee_m <= largest:
+        direction = "decrease" if ankle_behind_knee_m > 0 else "increase"
+        raise ValueError(f"ankle_behind_knee_m={ankle_behind_knee_m:.3f} m: the feet cannot be placed so far "
+                         f"{'behind' if ankle_behind_knee_m > 0 else 'ahead of'} the knees of a "
+                         f"{params.height_m:.2f} m subject (shank {shank:.3f} m); {direction} ankle_behind_knee_m "
+                         f"(within {-0.5 * shank:.3f} to {largest:.3f} m)")
+    q_ankle = -math.asin(ankle_behind_knee_m / shank)
+    knee_y = params.ankle_height_m + shank * math.cos(q_ankle)
+    along = params.thigh.length_m - params.seat_contact_from_hip_m
+    offset = params.seat_contact_offset_m - seat_sphere_radius_m  # to the sphere's centre
+    radius, phase = math.hypot(along, offset), math.atan2(offset, along)
+
+    def contact_height(theta: float) -> float:
+        return knee_y + along * math.cos(theta) - offset * math.sin(theta) - seat_sphere_radius_m
+
+    theta_high = 0.5 * math.pi - MAX_THIGH_DOWN_SLOPE_RAD  # hip above the knee: highest seat
+    theta_low = min(0.5 * math.pi + MAX_THIGH_UP_SLOPE_RAD, MAX_SEATED_KNEE_RAD + q_ankle)
+    highest, lowest = contact_height(theta_high), contact_height(theta_low)
+    where = (f"for a {params.height_m:.2f} m subject with the ankles {100 * ankle_behind_knee_m:.1f} cm behind "
+             f"the knees")
+    if seat_height_m > highest:
+        raise ValueError(f"seat_height_m={seat_height_m:.3f} m is too high {where} (the feet cannot reach the floor "
+                         f"from it): lower seat_height_m to at most {highest:.3f} m")
+    if seat_height_m < lowest:
+        fix = ("raise seat_height_m to at least "
+               f"{lowest:.3f} m or decrease ankle_behind_knee_m (feet further forward)")
+        raise ValueError(f"seat_height_m={seat_height_m:.3f} m is too low {where} (the knees would fold beyond "
+                         f"{math.degrees(theta_low - q_ankle):.0f} deg): {fix}")
+    theta = math.acos(max(-1.0, min(1.0, (seat_height_m + seat_sphere_radius_m - knee_y) / radius))) - phase
+    q = np.array([q_ankle, theta - q_ankle, trunk_angle_rad - theta])
+    if seat_depth_m is not None:
+        if not (math.isfinite(seat_depth_m) and seat_depth_m > 0.0):
+            raise ValueError(f"seat_depth_m must be > 0 m (got {seat_depth_m!r})")
+        contact = seat_contact_point(params, q)
+        try:
+            _check_on_seat(params, q, seat_height_m, contact[0] + seat_depth_m)
+        except ValueError:
+            raise ValueError(f"seat_depth_m={seat_depth_m:.3f} m: the thighs, sloping down to the knees, would sink "
+                             f"into the front of this seat; decrease seat_depth_m (sit nearer its edge) or lower "
+                             f"seat_height_m") from None
+    return q
+
+
 def seated_posture(params: BodyParameters, seat_height_m: float = 0.45, trunk_angle_rad: float = 0.0,
                    knee_angle_rad: float | None = None, seat_front_x_m: float | None = None) -> np.ndarray:
     """Joint angles of the initial seated posture: feet flat, buttock on the seat.
@@ -428,31 +537,57 @@ def seated_posture(params: BodyParameters, seat_height_m: float = 0.45, trunk_an
             q_knee = _root(lambda k: seat_contact_point(params, np.array([0.0, k, 0.0]))[1] - seat_height_m,
                            0.5 * math.pi - 1.2, 0.5 * math.pi, "seat_height_m", seat_height_m)
     else:
-        q_knee = float(knee_angle_rad)
-
-        def height_error(q_ankle: float) -> float:
-            return seat_contact_point(params, np.array([q_ankle, q_knee, 0.0]))[1] - seat_height_m
-
-        grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 721)
-        errors = np.array([height_error(a) for a in grid])
-        brackets = np.nonzero(np.sign(errors[:-1]) != np.sign(errors[1:]))[0]
-        if brackets.size == 0:
-            raise ValueError(f"knee_angle_rad={q_knee:.3f} rad: the feet cannot reach the ground from a "
-                             f"{seat_height_m:.3f} m seat (contact height spans {errors.min() + seat_height_m:.3f}"
-                             f"-{errors.max() + seat_height_m:.3f} m)")
-        from scipy.optimize import brentq
-
-        roots = [brentq(height_error, grid[i], grid[i + 1], xtol=1e-14) for i in brackets]
-        # Of several roots, the one with the thigh closest to horizontal is the seated one.
-        q_ankle = min(roots, key=lambda a: abs(a + q_knee - 0.5 * math.pi))
+        try:
+            return _seated_at_knee(params, seat_height_m, trunk_angle_rad, float(knee_angle_rad), seat_front_x_m)
+        except ValueError as error:
+            span = _valid_knee_angles(params, seat_height_m, seat_front_x_m)
+            if span is None:
+                hint = "no knee angle seats this subject on this seat: change seat_height_m"
+            else:
+                direction = "smaller" if knee_angle_rad > span[1] else "larger"
+                hint = f"choose a {direction} knee_angle_rad (this seat takes {span[0]:.2f}-{span[1]:.2f} rad)"
+            raise ValueError(f"{str(error).split('; choose')[0]}; {hint}") from None
     q = np.array([q_ankle, q_knee, trunk_angle_rad - q_ankle - q_knee])
     try:
         _check_on_seat(params, q, seat_height_m, seat_front_x_m)
     except ValueError as error:
-        if knee_angle_rad is not None:
-            raise
         raise ValueError(f"seat_height_m={seat_height_m:.3f} m: too high for this subject's legs ({error})") from None
     return q
+
+
+def _seated_at_knee(params: BodyParameters, seat_height_m: float, trunk_angle_rad: float, q_knee: float,
+                    seat_front_x_m: float | None) -> np.ndarray:
+    """:func:`seated_posture` at a given ``q_knee`` (rad): the ankle angle that puts the buttock on the seat."""
+    from scipy.optimize import brentq
+
+    def height_error(q_ankle: float) -> float:
+        return seat_contact_point(params, np.array([q_ankle, q_knee, 0.0]))[1] - seat_height_m
+
+    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 721)
+    errors = np.array([height_error(a) for a in grid])
+    brackets = np.nonzero(np.sign(errors[:-1]) != np.sign(errors[1:]))[0]
+    if brackets.size == 0:
+        raise ValueError(f"knee_angle_rad={q_knee:.3f} rad: the feet cannot reach the ground from a "
+                         f"{seat_height_m:.3f} m seat (contact height spans {errors.min() + seat_height_m:.3f}"
+                         f"-{errors.max() + seat_height_m:.3f} m)")
+    roots = [brentq(height_error, grid[i], grid[i + 1], xtol=1e-14) for i in brackets]
+    # Of several roots, the one with the thigh closest to horizontal is the seated one.
+    q_ankle = min(roots, key=lambda a: abs(a + q_knee - 0.5 * math.pi))
+    q = np.array([q_ankle, q_knee, trunk_angle_rad - q_ankle - q_knee])
+    _check_on_seat(params, q, seat_height_m, seat_front_x_m)
+    return q
+
+
+def _valid_knee_angles(params: BodyParameters, seat_height_m: float, seat_front_x_m: float | None) -> tuple[float, float] | None:
+    """The range of ``knee_angle_rad`` (rad) that seats this subject on this seat, or None."""
+    valid = []
+    for knee in np.linspace(0.8, 2.8, 81):
+        try:
+            _seated_at_knee(params, seat_height_m, 0.0, float(knee), seat_front_x_m)
+        except ValueError:
+            continue
+        valid.append(float(knee))
+    return (min(valid), max(valid)) if valid else None
 
 
 def _root(function, low: float, high: float, name: str, value: float) -> float:
@@ -488,4 +623,4 @@ def _check_on_seat(params: BodyParameters, q: np.ndarray, seat_height_m: float, 
         depth = seat_height_m - (contact[1] + s * toward_knee[1])
         if depth > THIGH_SOFT_TISSUE_M:
             raise ValueError(f"knee_angle_rad={q[1]:.3f} rad: the thigh sinks {1000 * depth:.0f} mm into the seat; "
-                             f"choose a larger knee angle or give seat_front_x_m")
+                             f"choose another knee angle or give seat_front_x_m")

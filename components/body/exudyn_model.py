@@ -341,12 +341,17 @@ class ExudynBody:
         if "seat" in depth:
             seat = next(c for c in active if c.name == "seat")
             ankle = self.n - 3
+            # The ankle lowers the buttock onto the seat; with a steep thigh (a high seat, the
+            # feet drawn back) the seat point barely moves with the ankle, and the knee does it.
+            joint = ankle
+            if abs(self.chain.point_jacobian(seat.centre, z)[1, ankle]) < 0.2:
+                joint = ankle + 1
             for _ in range(50):
                 error = self.contact_gap(seat, z) + depth["seat"]
                 if abs(error) < 1e-15:
                     break
-                slope = self.chain.point_jacobian(seat.centre, z)[1, ankle]
-                z[ankle] -= error / slope
+                slope = self.chain.point_jacobian(seat.centre, z)[1, joint]
+                z[joint] -= error / slope
         return z
 
     def static_state(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:

@@ -30,7 +30,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from components.body.anthropometrics import BodyParameters, seated_posture
+from components.body.anthropometrics import BodyParameters, knee_height_m, seated_posture, seated_posture_from_feet
 from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
 from components.body.output_function import LOADED_FRACTION as _LOADED_FRACTION
 from components.body.output_function import OutputFunction
@@ -38,7 +38,7 @@ from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
 
 _POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
              "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad")
-_NON_NEGATIVE = ("friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
+_NON_NEGATIVE = ("seat_height_knee_fraction", "seat_depth_m", "friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
 _UNIT_INTERVAL = ("seat_restitution", "ground_restitution")
 
 
@@ -66,6 +66,46 @@ def resolve_parameters(parameters: Mapping[str, float | int | bool]) -> dict[str
     if values["start_seated"] and not values["seat_contact"]:
         raise ValueError("body parameter start_seated needs seat_contact (there is no chair to sit on)")
     return values
+
+
+def subject_of(values: Mapping[str, float | bool], table: str = "de_leva") -> BodyParameters:
+    """The segment parameters of resolved body parameters ``values`` (mass, height, gravity)."""
+    params = BodyParameters.from_subject(values["mass_kg"], values["height_m"], table)
+    return with_gravity(params, values["gravity_m_s2"])
+
+
+def resolved_seat_height_m(params: BodyParameters, values: Mapping[str, float | bool]) -> float:
+    """Seat height, m: ``seat_height_knee_fraction`` of the knee height when given, else ``seat_height_m``."""
+    fraction = float(values["seat_height_knee_fraction"])
+    return fraction * knee_height_m(params) if fraction > 0.0 else float(values["seat_height_m"])
+
+
+def resolve_body(parameters: Mapping[str, float | int | bool], table: str = "de_leva") -> tuple[BodyParameters, dict]:
+    """What a body with these scenario ``parameters`` simulates: its segments and every parameter.
+
+    The one place that turns a body's scenario entry into its subject; the report and the
+    stability prediction read the subject through it, never with defaults of their own.
+    ``seat_height_m`` is returned resolved (from ``seat_height_knee_fraction`` when that is given).
+    """
+    values = resolve_parameters(parameters)
+    params = subject_of(values, table)
+    values["seat_height_m"] = resolved_seat_height_m(params, values)
+    return params, values
+
+
+def seated_start(params: BodyParameters, values: Mapping[str, float | bool]) -> np.ndarray:
+    """Joint angles (3,) rad of the seated start of resolved parameters ``values``.
+
+    ``knee_angle_rad`` (when not 0) gives the knee flexion directly; otherwise the foot
+    placement ``ankle_behind_knee_m``, the seat height and ``seat_depth_m`` (when not 0) give
+    the posture (:func:`~components.body.anthropometrics.seated_posture_from_feet`).
+    """
+    if values["knee_angle_rad"]:
+        return seated_posture(params, values["seat_height_m"], values["trunk_angle_rad"],
+                              knee_angle_rad=values["knee_angle_rad"])
+    return seated_posture_from_feet(params, values["seat_height_m"], values["ankle_behind_knee_m"],
+                                    values["trunk_angle_rad"], values["seat_depth_m"] or None,
+                                    seat_sphere_radius_m=ContactSettings.seat_sphere_radius_m)
 
 
 class BodyPlant:
@@ -99,8 +139,8 @@ class BodyPlant:
                  integrator: str = "rk4", internal_step_s: float | None = None, table: str = "de_leva",
                  start_time: float = 0.0):
         values = self.parameters = resolve_parameters(parameters)
-        params = BodyParameters.from_subject(values["mass_kg"], values["height_m"], table)
-        self.params = params = with_gravity(params, values["gravity_m_s2"])
+        self.params = params = subject_of(values, table)
+        values["seat_height_m"] = resolved_seat_height_m(params, values)
         settings = ContactSettings(
             seat_height_m=values["seat_height_m"], seat_contact=values["seat_contact"],
             friction_coefficient=values["friction_coefficient"], seat_stiffness_n_m=values["seat_stiffness_n_m"],
@@ -116,8 +156,7 @@ class BodyPlant:
             internal_step_s = 1e-3 if foot_model == "welded" else 2.5e-4
         self.body = ExudynBody(params, settings, foot_model, integrator, internal_step_s)
         if values["start_seated"]:
-            knee = values["knee_angle_rad"] or None
-            q0 = seated_posture(params, values["seat_height_m"], values["trunk_angle_rad"], knee_angle_rad=knee)
+            q0 = seated_start(params, values)
         else:
             q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
         self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)

@@ -48,7 +48,6 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
     TORQUE_LIMIT_PER_KG, Parameter, check_defaults, parameter_checks, validity_code)
@@ -456,11 +455,26 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
 
 
 @lru_cache(maxsize=8)
-def _nominal_plan(params, seat_height_m: float, trunk_angle_rad: float, knee_angle_rad: float | None,
-                  onset_s: float) -> Plan:
-    """:func:`plan_rise` from the seated posture of ``params`` (a sweep builds one model many times)."""
-    start = seated_posture(params, seat_height_m, trunk_angle_rad, knee_angle_rad=knee_angle_rad)
-    return plan_rise(SymbolicBody(params), start, onset_s=onset_s)
+def _nominal_plan(params, start: tuple[float, float, float], onset_s: float) -> Plan:
+    """:func:`plan_rise` from the seated posture ``start`` of ``params`` (a sweep builds one model many times)."""
+    return plan_rise(SymbolicBody(params), np.array(start), onset_s=onset_s)
+
+
+def planned_start(params, **start) -> np.ndarray:
+    """The seated posture (3,) rad the path is planned from: the body's own seated start.
+
+    ``start`` holds the body parameters of the seated start (``seat_height_m``,
+    ``seat_height_knee_fraction``, ``ankle_behind_knee_m``, ``seat_depth_m``,
+    ``trunk_angle_rad``, ``knee_angle_rad``); those left out (or None) take the body
+    component's defaults, so that a scenario giving both components the same values plans
+    from the start the body simulates.
+    """
+    from components.body.plant import resolved_seat_height_m, seated_start
+    from components.body.ports import PARAMETER_DEFAULTS
+
+    values = {**PARAMETER_DEFAULTS, **{k: float(v) for k, v in start.items() if v is not None}}
+    values["seat_height_m"] = resolved_seat_height_m(params, values)
+    return seated_start(params, values)
 
 
 def _parameter_vector(values: dict[str, float] | None = None) -> np.ndarray:
@@ -473,8 +487,10 @@ def _parameter_vector(values: dict[str, float] | None = None) -> np.ndarray:
 def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva", body=None,
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
                        position_tolerance_rad: float = 0.05, velocity_tolerance_rad_s: float = 3.0,
-                       torque_budget_nm: float = 60.0, seat_height_m: float = 0.45, trunk_angle_rad: float = -0.1,
-                       knee_angle_rad: float | None = None, plan: bool = True,
+                       torque_budget_nm: float = 60.0, seat_height_m: float | None = None,
+                       trunk_angle_rad: float | None = None, knee_angle_rad: float | None = None,
+                       ankle_behind_knee_m: float | None = None, seat_height_knee_fraction: float | None = None,
+                       seat_depth_m: float | None = None, plan: bool = True,
                        model_name: str = "pd_controller") -> FmuSpec:
     """The :class:`FmuSpec` of the PD baseline.
 
@@ -486,12 +502,10 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         Defaults of the tunable parameters; they win over the plan.
     position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm : float
         Bryson weights of the LQR gain, rad, rad/s, N·m.
-    seat_height_m, trunk_angle_rad : float
-        Nominal seated start (seat surface height, m; absolute HAT angle, rad) the path is
-        planned from; at run time the path starts from the posture at the first sample.
-    knee_angle_rad : float, optional
-        ``q_knee`` of that start, rad; None (or 0, as the body component reads it): thighs
-        flat on the seat.
+    seat_height_m, seat_height_knee_fraction, ankle_behind_knee_m, seat_depth_m, trunk_angle_rad, knee_angle_rad : float, optional
+        The seated start the path is planned from, in the body component's parameters (and
+        solved by the body's own :func:`~components.body.plant.seated_start`); None: the body's
+        default. At run time the path starts from the posture at the first sample.
     plan : bool
         Run :func:`plan_rise` for this model (else the table's path defaults).
     """
@@ -501,7 +515,10 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
     margin = None
     if plan:
         onset = (parameters or {}).get("onset_s", PD_PARAMETERS[_INDEX["onset_s"]].default)
-        result = _nominal_plan(model.params, seat_height_m, trunk_angle_rad, knee_angle_rad or None, onset)
+        start = planned_start(model.params, seat_height_m=seat_height_m, trunk_angle_rad=trunk_angle_rad,
+                              knee_angle_rad=knee_angle_rad, ankle_behind_knee_m=ankle_behind_knee_m,
+                              seat_height_knee_fraction=seat_height_knee_fraction, seat_depth_m=seat_depth_m)
+        result = _nominal_plan(model.params, tuple(float(v) for v in start), onset)
         if not result.converged:
             raise RuntimeError(f"no path keeps the planned ZMP of this model inside its foot "
                                f"(margin {result.zmp_margin_m:.3f} m)")

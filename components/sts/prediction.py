@@ -156,10 +156,10 @@ def body_plant(component: dict, knee_stop: bool = False) -> tuple[np.ndarray, np
         knee, as while a standing knee rests on it. Only when the stop is at the standing
         angle (``knee_min_rad`` = 0, ``joint_limits`` on); else the plant is unchanged.
     """
-    from components.body.ports import PARAMETER_DEFAULTS
+    from components.body.plant import resolve_body
 
-    parameters = {**PARAMETER_DEFAULTS, **(component.get("parameters") or {})}
     table = (component.get("options") or {}).get("table", "de_leva")
+    _, parameters = resolve_body(component.get("parameters") or {}, table)
     a, b = _plant(float(parameters["mass_kg"]), float(parameters["height_m"]), table, float(parameters["gravity_m_s2"]))
     if knee_stop and parameters["joint_limits"] and float(parameters["knee_min_rad"]) == 0.0:
         a = a.copy()

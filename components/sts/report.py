@@ -34,13 +34,15 @@ def _outputs(frame, component: str, names=None) -> dict[str, np.ndarray] | None:
 
 
 def body_parameters(info: dict) -> BodyParameters:
-    """The body the scenario simulated (mass, height, table from the ``body`` component)."""
+    """The body the scenario simulated: the ``body`` component's parameters as the body resolves them."""
+    return _resolved_body(info)[0]
+
+
+def _resolved_body(info: dict) -> tuple[BodyParameters, dict]:
+    from components.body.plant import resolve_body
+
     body = info["scenario"]["components"].get("body", {})
-    parameters = body.get("parameters", {})
-    options = body.get("options", {})
-    return BodyParameters.from_subject(
-        parameters.get("mass_kg", 92.0), parameters.get("height_m", 1.93), options.get("table", "de_leva")
-    )
+    return resolve_body(body.get("parameters") or {}, (body.get("options") or {}).get("table", "de_leva"))
 
 
 def summarize(result, folder: Path) -> dict:
@@ -66,7 +68,7 @@ def postprocess(result, folder: Path) -> dict:
         figures.fig5_momentum(rise, folder / "fig5_angular_momentum.png", seat_off),
         figures.cop(rise, folder / "cop.png", plate, seat_off),
     ]
-    seat = result.info["scenario"]["components"].get("body", {}).get("parameters", {}).get("seat_height_m", 0.45)
+    seat = _resolved_body(result.info)[1]["seat_height_m"]
     drawn += _stick_figures(rise, folder, seat)
     _html(folder / "report.html", result.info, summary, drawn)
     return summary
