@@ -71,6 +71,10 @@ SLACK_QUADRATIC = (1e3, 1e3, 1e3)
 SLACK_LINEAR = (1e5, 1e5, 1e5)
 #: Tiny ridge on q̈ (× mean diagonal of M) so the Hessian stays definite at singular tasks.
 ACCELERATION_RIDGE = 1e-13
+#: Lowest CoM height (m) the extrapolated CoM is computed with: ω = √(g/z) and the terms in
+#: 1/z have no meaning for a CoM at or below the ground (a fallen body, a random state), and
+#: would be NaN or infinite there. Above it nothing changes.
+MIN_COM_HEIGHT_M = 0.05
 
 
 #: Layout of the law's memory vector (carried by the step between samples).
@@ -289,7 +293,13 @@ class QpLaw:
         tau_offset = ca.substitute(tau, z, ca.DM.zeros(N_VARIABLES))
         H = H + effort * tau_matrix.T @ tau_matrix
         g = g + effort * tau_matrix.T @ tau_offset
-        lam_contact = ca.inv(js @ t["m_inv"] @ js.T)
+        # Contact-space inertia of eq. (12); at a singular seat Jacobian (ankle, knee and seat
+        # point aligned) it does not exist, and zero is used (no force from eq. 12) instead of
+        # an infinite one that would poison every row of A.
+        seat_mobility = js @ t["m_inv"] @ js.T
+        mobility_det = seat_mobility[0, 0] * seat_mobility[1, 1] - seat_mobility[0, 1] * seat_mobility[1, 0]
+        invertible = mobility_det > 1e-12 * ca.trace(seat_mobility) ** 2
+        lam_contact = ca.if_else(invertible, ca.inv(seat_mobility), ca.SX.zeros(2, 2))
         edge_inverse = ca.inv(edges)
         mom = b.momentum_at_origin
         rate = mom.jacobian(q) @ ddq + mom.drift(q, dq)
@@ -306,14 +316,17 @@ class QpLaw:
         cop_margin = _param(p, "cop_margin_m")
         heel_in, toe_in = params.heel_x_m + cop_margin, params.toe_x_m - cop_margin
 
-        omega = ca.sqrt(params.gravity_m_s2 / com_pos[1])
+        # The height is floored (MIN_COM_HEIGHT_M) so that ξ stays finite for any state; a
+        # body that low is not viable anyway, and the floor is never reached standing or seated.
+        com_height = ca.fmax(com_pos[1], MIN_COM_HEIGHT_M)
+        omega = ca.sqrt(params.gravity_m_s2 / com_height)
         com_vel = com.jacobian(q) @ dq
         com_acc_x = (com.jacobian(q) @ ddq + com.drift(q, dq))[0]
         momentum = b.angular_momentum.value(q, dq)
         l_dot = b.angular_momentum.jacobian(q) @ ddq + b.angular_momentum.drift(q, dq)
-        xi = com_pos[0] + com_vel[0] / omega - momentum / (t["m"] * com_pos[1] * omega)
+        xi = com_pos[0] + com_vel[0] / omega - momentum / (t["m"] * com_height * omega)
         # ω and z held constant over a sample: a first-order barrier on ξ.
-        xi_dot = com_vel[0] + com_acc_x / omega - l_dot / (t["m"] * com_pos[1] * omega)
+        xi_dot = com_vel[0] + com_acc_x / omega - l_dot / (t["m"] * com_height * omega)
         gamma = _param(p, "viability_rate_per_s")
 
         seat_gap = seat_pos[1] - self._seat_y0
