@@ -142,7 +142,16 @@ class OutputFunction:
         cop = ca.if_else(valid, ground[2] / ca.if_else(valid, ground[1], 1.0), 0.0)
         zmp = ca.if_else(valid, total[2] / ca.if_else(valid, total[1], 1.0), 0.0)
 
+        # The controllers' models stand on a flat foot: the shank's angle to the ground is
+        # what they need (a shank-mounted inclinometer), whatever the foot does.
+        if body.foot_model == "welded":
+            feet = dict(shank_angle=z[-3], shank_angular_velocity=dz[-3], foot_angle=0.0, foot_x=0.0,
+                        heel_normal_force=0.0, toe_normal_force=0.0)
+        else:
+            feet = dict(shank_angle=z[2] + z[-3], shank_angular_velocity=dz[2] + dz[-3], foot_angle=z[2],
+                        foot_x=z[0], heel_normal_force=heel[1], toe_normal_force=toe[1])
         values = {
+            **feet,
             "q_ankle": z[-3], "q_knee": z[-2], "q_hip": z[-1],
             "dq_ankle": dz[-3], "dq_knee": dz[-2], "dq_hip": dz[-1],
             "ddq_ankle": ddz[-3], "ddq_knee": ddz[-2], "ddq_hip": ddz[-1],

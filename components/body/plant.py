@@ -194,19 +194,23 @@ class BodyPlant:
         total = self.inertial_minus_gravity_wrench(motion)
         if body.foot_model == "welded":
             ground = (total[0] - chair[0], total[1] - chair[1], total[2] - chair[2])
+            feet = [z[-3], dz[-3], 0.0, 0.0, 0.0, 0.0]
         else:
             gx = gy = gm = 0.0
+            normals = []
             for name in ("heel", "toe"):
                 (fx, fy), (px, py) = body.contact_force(name)
                 gx, gy, gm = gx + fx, gy + fy, gm + px * fy - py * fx
+                normals.append(float(fy))
             ground = (float(gx), float(gy), float(gm))
+            feet = [z[2] + z[-3], dz[2] + dz[-3], z[2], z[0], *normals]
         seated = chair[1] > 0.0
         loaded = _LOADED_FRACTION * self._weight
         valid = (not seated) and ground[1] > loaded and total[1] > loaded
         values = [*z[-3:], *dz[-3:], *ddz[-3:], *motion.com, *motion.com_velocity, *motion.com_acceleration,
                   motion.angular_momentum_com, head[0], head[1], chair[1], chair[0], 1.0 if seated else 0.0,
                   *chair, *ground, ground[2] / ground[1] if valid else 0.0, 1.0 if valid else 0.0,
-                  total[2] / total[1] if valid else 0.0]
+                  total[2] / total[1] if valid else 0.0, *feet]
         out = self.outputs
         out[:] = values
         if not np.isfinite(out).all():

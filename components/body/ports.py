@@ -45,6 +45,12 @@ OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("cop_x", "m", "centre of pressure of the ground wrench (0 unless cop_valid)"),
     ("cop_valid", "1", "1 after seat-off with the feet loaded"),
     ("zmp_x", "m", "ZMP of the inertial minus gravity wrench (0 unless cop_valid)"),
+    ("shank_angle", "rad", "shank w.r.t. the ground (foot pitch + q_ankle; q_ankle with welded feet)"),
+    ("shank_angular_velocity", "rad/s", "rate of shank_angle"),
+    ("foot_angle", "rad", "foot pitch w.r.t. the ground, > 0 toe up (0 with welded feet)"),
+    ("foot_x", "m", "x of the floating foot's ankle frame, 0 at a seated start (0 with welded feet)"),
+    ("heel_normal_force", "N", "ground normal force on the heel (contact feet; 0 welded)"),
+    ("toe_normal_force", "N", "ground normal force on the toe (contact feet; 0 welded)"),
 )
 
 
