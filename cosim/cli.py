@@ -7,6 +7,7 @@ Errors are printed as one line on stderr, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -164,22 +165,26 @@ def cmd_build(args) -> int:
 
 def cmd_export(args) -> int:
     from .export import export_osp
+    from .outdir import check_out, write_result_folder
     from .scenario import load_scenario
     from .system import assemble
 
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    out = check_out(args.out)
     system = assemble(scenario, base_dir, args.scenario)
     try:
-        path = export_osp(system, Path(args.out))
+        write_result_folder(out, lambda folder: export_osp(system, folder), kind="export")
     finally:
         system.close()
-    _console(args.quiet).print(f"written: {path}")
+    _console(args.quiet).print(f"written: {out / 'OspSystemStructure.xml'}")
     return 0
 
 
 def cmd_analyze(args) -> int:
     from components.body.analysis import AnalysisOptions, analyze_recording
     from components.body.analysis.output import write_analysis
+
+    from .outdir import check_out, write_result_folder
 
     console = _console(args.quiet)
     anterior = None
@@ -192,18 +197,23 @@ def cmd_analyze(args) -> int:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
-    out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
-    written = write_analysis(analysis, out, args.format)
-    if args.compare:
-        from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+    written: dict = {}
 
-        traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
-        traces += [trace_from_table(table) for table in args.compare]
-        written["compare"] = compare_figure(traces, out / "compare.png")
+    def fill(folder: Path) -> None:
+        written.update(write_analysis(analysis, folder, args.format))
+        if args.compare:
+            from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+
+            traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
+            traces += [trace_from_table(table) for table in args.compare]
+            written["compare"] = compare_figure(traces, folder / "compare.png")
+
+    write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
@@ -264,6 +274,12 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--only-registered", action="store_true",
+                   help="for files from elsewhere: load only registered components and hooks (entry points), "
+                   "never a module:Class the file names (see docs/scenarios.md, trust)")
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -274,11 +290,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("--profile", action="store_true", help="time each component's steps")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_run)
 
     p = verbs.add_parser("info", help="print the resolved system and its feedback-loop delays")
     p.add_argument("scenario")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_info)
 
     p = verbs.add_parser("validate", help="check an FMU (fmpy validation and our own checks)")
@@ -291,6 +309,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder for OspSystemStructure.xml and the FMUs")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_export)
 
     p = verbs.add_parser("build", help="build the project's FMUs (cached)")
@@ -331,6 +350,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (tcp://host:8786)")
     p.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_sweep)
 
     p = verbs.add_parser("plot", help="redraw a sweep's maps and its comparison with the prediction")
@@ -342,6 +362,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if getattr(args, "only_registered", False):
+        from .trust import ONLY_REGISTERED_ENV
+
+        os.environ[ONLY_REGISTERED_ENV] = "1"  # child processes (workers, a supervised run) inherit it
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")

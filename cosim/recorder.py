@@ -1,20 +1,16 @@
-"""Recording: signals sampled into a preallocated table, and atomic result folders.
+"""Recording: signals sampled into a preallocated table, and the files of a result folder.
 
 A run's folder holds ``results.parquet`` (one column per ``component.variable`` plus
 ``time``), ``run.json`` (resolved scenario, seed, versions, FMU hashes, status) and whatever
-summary the scenario's metrics hook writes. It is written into a temporary sibling folder and
-renamed into place, so a folder that exists is complete; a failed run leaves only a
-``run.json`` whose ``status`` is ``"failed"`` with the reason.
+summary the scenario's metrics hook writes. It is written atomically by
+:func:`cosim.outdir.write_result_folder`, so a folder that exists is complete.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import math
 import platform
-import shutil
-import tempfile
-from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -73,28 +69,35 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n")
+#: How ``run.json`` and ``summary.json`` spell the numbers JSON has no literal for.
+NON_FINITE = {math.inf: "inf", -math.inf: "-inf"}
 
 
-def write_result_folder(out_dir: Path, fill: Callable[[Path], None]) -> Path:
-    """Create ``out_dir`` atomically: ``fill(tmp)`` writes the files, then ``tmp`` is renamed.
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as the string ``"inf"``, ``"-inf"`` or ``"nan"``.
 
-    An existing ``out_dir`` is replaced only once the new one is complete.
+    JSON has no infinity: a valid scenario (``saturation: [-.inf, .inf]``) or a metric that
+    diverged must still give a readable, standard ``run.json``. :func:`read_number` reads
+    such a string back.
     """
-    out_dir = Path(out_dir).resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
-        fill(tmp)
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
-            os.replace(out_dir, old / "x")
-            os.replace(tmp, out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else NON_FINITE[value]
+    if isinstance(value, dict):
+        return {key: json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(item) for item in value]
+    return value
+
+
+def read_number(value: Any) -> Any:
+    """The inverse of :func:`json_safe` for one value: ``"inf"`` → ``inf``, others unchanged."""
+    if value in ("inf", "-inf", "nan"):
+        return float(value)
+    return value
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as standard JSON (non-finite numbers as strings, see :func:`json_safe`)."""
+    path.write_text(json.dumps(json_safe(data), indent=2, default=_json_default, allow_nan=False) + "\n")
