@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import fcntl
 import json
 import math
 import mmap
@@ -91,8 +92,39 @@ def _alive(pid: int) -> bool:
     return True
 
 
+#: Lock file of a root: its owner holds an exclusive ``flock`` on it while the run lives.
+_LOCK = ".owner.lock"
+#: A root younger than this may still be taking its lock (s).
+_GRACE_S = 60.0
+
+
+def _stale(root: Path, pid: int) -> int | None:
+    """An open, locked descriptor of ``root``'s lock if its owner is gone, else None.
+
+    The lock decides (the kernel releases it when the owner dies, also for a process in
+    another PID namespace sharing this folder); a root without one is stale when its pid is
+    gone and it is older than a minute.
+    """
+    try:
+        descriptor = os.open(root / _LOCK, os.O_RDWR)
+    except FileNotFoundError:
+        try:
+            old = time.time() - root.stat().st_mtime > _GRACE_S
+        except OSError:
+            return None
+        return os.open(os.devnull, os.O_RDONLY) if old and not _alive(pid) else None
+    except OSError:
+        return None
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(descriptor)
+        return None
+    return descriptor
+
+
 def sweep_stale_roots(folder: str | Path | None = None) -> list[Path]:
-    """Remove the per-run roots whose owner process no longer exists; returns them."""
+    """Remove the per-run roots whose owner process is gone; returns them."""
     folder = Path(folder or tempfile.gettempdir())
     removed = []
     try:
@@ -101,9 +133,16 @@ def sweep_stale_roots(folder: str | Path | None = None) -> list[Path]:
         return removed
     for name in names:
         match = _ROOT.match(name)
-        if match and int(match.group(1)) != os.getpid() and not _alive(int(match.group(1))):
+        if not match:
+            continue
+        descriptor = _stale(folder / name, int(match.group(1)))
+        if descriptor is None:
+            continue
+        try:
             shutil.rmtree(folder / name, ignore_errors=True)
-            removed.append(folder / name)
+        finally:
+            os.close(descriptor)
+        removed.append(folder / name)
     return removed
 
 
@@ -117,6 +156,8 @@ def run_root():
     """
     sweep_stale_roots()
     root = Path(tempfile.mkdtemp(prefix=f"{ROOT_PREFIX}{os.getpid()}-"))
+    lock = os.open(root / _LOCK, os.O_RDWR | os.O_CREAT, 0o600)
+    fcntl.flock(lock, fcntl.LOCK_EX)  # held while this process (or a child it forks) lives
     previous, previous_env = tempfile.tempdir, os.environ.get("TMPDIR")
     (root / "tmp").mkdir()
     tempfile.tempdir = str(root / "tmp")
@@ -130,6 +171,7 @@ def run_root():
         else:
             os.environ["TMPDIR"] = previous_env
         shutil.rmtree(root, ignore_errors=True)
+        os.close(lock)
 
 
 # -- the child's side ------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..outdir import check_out
+from ..supervise import sweep_stale_roots
 from .design import plan_runs
 from .executors import make_executor
 from .resolve import make_tasks
@@ -110,5 +111,6 @@ def run_sweep(sweep_file: str | Path, out: str | Path | None = None, executor: s
                         progress.advance(outcome)
         wall_s = time.perf_counter() - started
         store.write_table()
+    sweep_stale_roots()  # of workers that died (their runs' temporary folders)
     return SweepReport(folder=out, planned=len(plans), distinct=len(tasks), reused=len(tasks) - len(todo),
                        complete=complete, failed=failed, wall_s=wall_s, workers=active_workers)

@@ -244,7 +244,7 @@ class DaskExecutor(Executor):
             self._cluster.close()
 
     def _death_reason(self, pid: int | None) -> str:
-        deadline = time.time() + 3.0
+        deadline = time.time() + 15.0  # a busy machine: the nanny may log it seconds later
         while pid is not None and time.time() < deadline:
             # the nanny logs the exit a moment after the scheduler notices the lost worker
             reasons = {}

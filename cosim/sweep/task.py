@@ -1,6 +1,7 @@
 """One sweep run, as executed by a worker: run the scenario, compute metrics, return files.
 
-The worker writes the run into a private temporary folder with :func:`cosim.run.run_scenario`
+The worker writes the run into a private temporary folder (a per-run root, see
+:func:`cosim.supervise.run_root`) with :func:`cosim.run.run_scenario`
 (so ``run.json``, ``results.parquet``, ``summary.json`` and any figure of the post-processing
 hook are exactly what ``cosim run`` writes) and sends the files back as bytes: only the sweep
 driver writes to the store, and workers on other machines need no shared file system.
@@ -10,13 +11,13 @@ from __future__ import annotations
 
 import os
 import socket
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from ..supervise import run_root
 from .expressions import evaluate
 from .resolve import RunTask
 
@@ -114,8 +115,10 @@ def execute_task(task: RunTask) -> RunOutcome:
     started = time.time()
     outcome = RunOutcome(key=task.key, status="failed", started=started,
                          host=f"{socket.gethostname()}:{os.getpid()}")
-    with tempfile.TemporaryDirectory(prefix="cosim-sweep-") as tmp:
-        folder = Path(tmp) / "run"
+    # every temporary folder of the run (its files, the FMUs it unpacks) below one root, which a
+    # later run on this machine removes if this worker dies meanwhile
+    with run_root() as root:
+        folder = root / "run"
         try:
             scenario = validate(task.scenario, task.source)
             result = run_scenario(scenario, Path(task.base_dir), task.source, folder)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -132,9 +133,18 @@ def test_a_stale_root_of_a_dead_process_is_swept_away(tmp_path, private_tmp, fau
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     stale = private_tmp / f"cosim-run-{int(dead.stdout)}-abc"
     (stale / "tmp" / "cosim-fmu-x").mkdir(parents=True)
-    alive = private_tmp / f"cosim-run-{os.getppid()}-abc"  # a live process: left alone
+    (stale / ".owner.lock").touch()  # nobody holds it
+    young = private_tmp / f"cosim-run-{int(dead.stdout)}-young"  # no lock yet: may be starting
+    young.mkdir()
+    alive = private_tmp / f"cosim-run-{os.getpid()}-abc"  # locked by a live process: left alone
     alive.mkdir()
+    lock = os.open(alive / ".owner.lock", os.O_RDWR | os.O_CREAT)
+    import fcntl
+
+    fcntl.flock(lock, fcntl.LOCK_EX)
     scenario = write(tmp_path, faulty_fmu, integrator_fmu, 0, "kernel")
     assert main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    assert not stale.exists() and alive.exists()
-    alive.rmdir()
+    assert not stale.exists() and alive.exists() and young.exists()
+    os.close(lock)
+    shutil.rmtree(alive)
+    young.rmdir()
