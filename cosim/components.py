@@ -19,6 +19,7 @@ import json
 import os
 import shutil
 import tempfile
+import uuid
 from collections.abc import Mapping, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .component import Component, ComponentError, Variable
+from .filelock import locked
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -350,17 +352,32 @@ def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Pa
     except (TypeError, ValueError):  # options that JSON cannot spell: no shortcut, just build
         key_text = None
     index = out_dir / "builtin-index" / f"{hashlib.sha256(key_text.encode()).hexdigest()[:24]}.json" if key_text else None
-    if index is not None and index.is_file():
-        cached = Path(json.loads(index.read_text())["fmu"])
-        if cached.is_file():
+    cached = _indexed(index)
+    if cached is not None:
+        return cached
+    # one process builds (a spec can take many seconds); the others wait and take its FMU
+    with locked(out_dir, f"builtin {key_text or name}"):
+        cached = _indexed(index)
+        if cached is not None:
             return cached
-    path = Path(ep.load()(out_dir, **options))
-    if index is not None:
-        index.parent.mkdir(parents=True, exist_ok=True)
-        tmp = index.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fmu": str(path.resolve()), "name": name, "options": options}))
-        os.replace(tmp, index)
+        path = Path(ep.load()(out_dir, **options))
+        if index is not None:
+            index.parent.mkdir(parents=True, exist_ok=True)
+            tmp = index.with_suffix(f".{uuid.uuid4().hex}.tmp")
+            tmp.write_text(json.dumps({"fmu": str(path.resolve()), "name": name, "options": options}))
+            os.replace(tmp, index)
     return path
+
+
+def _indexed(index: Path | None) -> Path | None:
+    """The FMU an index entry names, if the entry is readable and the file still there."""
+    if index is None:
+        return None
+    try:
+        cached = Path(json.loads(index.read_text())["fmu"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return cached if cached.is_file() else None
 
 
 def native_class(reference: str) -> type[Component]:

@@ -162,7 +162,7 @@ def build_body_fmu(out_dir: Path, **options) -> Path:
     if target.exists():
         return target
     here = Path(__file__).parent
-    with tempfile.TemporaryDirectory(prefix="body_fmu_") as temp:
+    with tempfile.TemporaryDirectory(prefix=".body_fmu_", dir=out_dir) as temp:  # same file system: os.replace
         stage = Path(temp)
         script = stage / f"{_SLAVE_MODULE}.py"
         shutil.copy2(here / "fmu.py", script)

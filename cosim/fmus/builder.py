@@ -20,7 +20,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 import uuid
 import zipfile
 from functools import lru_cache
@@ -28,6 +27,7 @@ from pathlib import Path
 
 import casadi
 
+from ..filelock import locked
 from .codegen import CASADI_SOURCE_NAME, generate_casadi_sources, model_header
 from .layout import make_layout
 from .model_description import model_description_xml
@@ -125,7 +125,8 @@ def _digest(parts: list[tuple[str, bytes]]) -> str:
 def _point_latest(out_dir: Path, model_name: str, target: Path) -> None:
     """Make ``out_dir/<model_name>.fmu`` refer to ``target``, atomically."""
     stable = out_dir / f"{model_name}.fmu"
-    tmp = out_dir / f".{model_name}.fmu.{os.getpid()}.{threading.get_ident()}.tmp"
+    # a random name: processes in other PID namespaces may share the cache
+    tmp = out_dir / f".{model_name}.fmu.{uuid.uuid4().hex}.tmp"
     if tmp.is_symlink() or tmp.exists():
         tmp.unlink()
     try:
@@ -258,7 +259,15 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
     if target.is_file():
         _point_latest(out_dir, spec.model_name, target)
         return target
+    with locked(out_dir, target.name):  # other processes building the same FMU wait, then reuse it
+        if not target.is_file():
+            _build(spec, layout, sources, library_paths, extra_names, wrapper, guid, out_dir, target)
+    _point_latest(out_dir, spec.model_name, target)
+    return target
 
+
+def _build(spec, layout, sources, library_paths, extra_names, wrapper, guid, out_dir: Path, target: Path) -> None:
+    """Compile and zip ``spec`` into ``target`` (renamed into place complete)."""
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.model_name}-build-") as tmp:
         build_dir = Path(tmp)
         for name, text in sources.files.items():
@@ -276,5 +285,3 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
             _add_to_zip(fmu, f"binaries/linux64/{spec.model_name}.so", binary.read_bytes(),
                         executable=True)
         os.replace(archive, target)
-    _point_latest(out_dir, spec.model_name, target)
-    return target

@@ -114,7 +114,11 @@ def load() -> ctypes.CDLL | None:
         try:
             path = library_path()
             if not path.exists():
-                _compile(path)
+                from cosim.filelock import locked
+
+                with locked(path.parent, path.name):  # processes sharing the cache compile it once
+                    if not path.exists():
+                        _compile(path)
             library = ctypes.CDLL(str(path))
         except (OSError, RuntimeError) as exc:
             _unavailable = True

@@ -109,7 +109,8 @@ def test_a_failed_build_leaves_nothing_behind(tmp_path, monkeypatch):
     monkeypatch.setattr(builder, "LINK_FLAGS", builder.LINK_FLAGS + ("-Wl,--no-such-option",))
     with pytest.raises(RuntimeError, match="compiling the FMU failed"):
         build_fmu(noise_spec("broken"), tmp_path)
-    assert list(tmp_path.iterdir()) == []
+    # only the cache's lock files stay (kept on purpose: removing a lock file races its waiters)
+    assert [p.name for p in tmp_path.iterdir()] == [".locks"]
 
 
 def test_default_directory_follows_the_environment(monkeypatch, tmp_path):
