@@ -26,3 +26,21 @@ class RunError(CosimError):
     """A run failed while stepping (component error, NaN output, timeout)."""
 
     exit_code = 1
+
+
+class RunCrashed(RunError):
+    """A component took its process down (a fatal signal, or an exit from inside it)."""
+
+    exit_code = 3
+
+
+class RunTimedOut(RunError):
+    """The run took longer than its ``timeout_s``."""
+
+    exit_code = 4
+
+
+class RunInterrupted(RunError):
+    """The run was stopped by Ctrl-C (or SIGTERM); the results so far are kept."""
+
+    exit_code = 130

@@ -12,7 +12,7 @@ from typing import Any
 
 import pandas as pd
 
-from .errors import RunError, ScenarioError
+from .errors import RunError, RunInterrupted, ScenarioError
 from .master import Master
 from .outdir import check_out, write_result_folder
 from .recorder import package_versions, write_json
@@ -113,6 +113,13 @@ def run_scenario(
         if out is not None:
             write_failed_run(out, info, master.partial_frame())
         raise
+    except KeyboardInterrupt:  # in this process (--in-process): keep what was recorded
+        frame = master.partial_frame()
+        when = f" at t={frame['time'].iloc[-1]:.9g} s" if frame is not None and len(frame) else ""
+        info.update(status="interrupted", error=f"interrupted{when}", wall_s=time.time() - started)
+        if out is not None:
+            write_failed_run(out, info, frame)
+        raise RunInterrupted(info["error"]) from None
     finally:
         system.close()
     if watch is not None:

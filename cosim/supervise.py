@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import fcntl
+import gc
 import json
 import math
 import mmap
@@ -44,31 +45,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CosimError, RunError
+from .errors import CosimError, RunCrashed, RunInterrupted, RunTimedOut
 
-EXIT_CRASHED, EXIT_TIMEOUT, EXIT_INTERRUPTED = 3, 4, 130
+EXIT_CRASHED, EXIT_TIMEOUT, EXIT_INTERRUPTED = RunCrashed.exit_code, RunTimedOut.exit_code, RunInterrupted.exit_code
 LOADING, SETUP, STEPPING, WRITING, DONE = range(5)
 #: Name of the per-run roots: ``cosim-run-<pid of the owner>-<random>``.
 ROOT_PREFIX = "cosim-run-"
 _ROOT = re.compile(rf"{ROOT_PREFIX}(\d+)-")
-
-
-class RunCrashed(RunError):
-    """A component took its process down (a fatal signal, or an exit from inside it)."""
-
-    exit_code = EXIT_CRASHED
-
-
-class RunTimedOut(RunError):
-    """The run took longer than its ``timeout_s``."""
-
-    exit_code = EXIT_TIMEOUT
-
-
-class RunInterrupted(RunError):
-    """The run was stopped by Ctrl-C or SIGTERM."""
-
-    exit_code = EXIT_INTERRUPTED
 
 
 class _Failed(CosimError):
@@ -257,7 +240,12 @@ def supervise(run: Callable[[Watch], None], root: Path, timeout_s: float | None 
     sys.stdout.flush()
     sys.stderr.flush()
     read_end, write_end = os.pipe()
+    # what exists now is left out of the child's collections: a collection touching every
+    # object would copy every page of the parent (the imported stack) into the child
+    gc.freeze()
     pid = os.fork()
+    if pid != 0:
+        gc.unfreeze()
     if pid == 0:  # the child: run, report, and leave without running the parent's clean-ups
         os.close(read_end)
         code = 0

@@ -22,6 +22,7 @@ import pandas as pd
 import pytest
 
 from cosim.cli import main
+from cosim.component import Component, Variable
 
 SCENARIO = """
 step_s: 0.001
@@ -148,3 +149,42 @@ def test_a_stale_root_of_a_dead_process_is_swept_away(tmp_path, private_tmp, fau
     os.close(lock)
     shutil.rmtree(alive)
     young.rmdir()
+
+
+class CtrlC(Component):
+    """Outputs 1.0; its step at ``at_s`` is where the user presses Ctrl-C."""
+
+    kind = "native Python"
+
+    def __init__(self, at_s: float = 0.005):
+        self.at_s = at_s
+
+    @property
+    def variables(self):
+        return [Variable("y", "output", start=1.0)]
+
+    def setup(self, start_time, parameters) -> None:
+        pass
+
+    def set_real(self, references, values) -> None:
+        raise AssertionError("has no inputs")
+
+    def get_real(self, references, out) -> None:
+        out[:] = 1.0
+
+    def do_step(self, time_s: float, step: float) -> None:
+        if time_s >= self.at_s - 1e-12:
+            raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("kernel", [True, False])
+def test_ctrl_c_in_process_keeps_the_results_so_far(tmp_path, kernel):
+    from cosim.errors import RunInterrupted
+    from cosim.run import run_scenario
+    from cosim.scenario import validate
+
+    scenario = validate({"step_s": 0.001, "duration_s": 0.02, "components": {"c": {"native": "test_faulty_fmus:CtrlC"}}}, "s")
+    with pytest.raises(RunInterrupted, match=r"^interrupted at t=0\.004 s$"):
+        run_scenario(scenario, tmp_path, "s", tmp_path / "out", kernel=kernel)
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "interrupted" and info["rows_recorded"] == 5
