@@ -215,6 +215,8 @@ def cmd_analyze(args) -> int:
             anterior = ()
         if len(anterior) != 3:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
+    if args.max_gap_frames < 0:
+        raise ScenarioError("--max-gap-frames", str(args.max_gap_frames), "expected a number of frames >= 0")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
@@ -300,8 +302,16 @@ def _trust_argument(p: argparse.ArgumentParser) -> None:
                    "never a module:Class the file names (see docs/scenarios.md, trust)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line, like every other error (exit code 2)."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
+    top = _Parser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
 
     p = verbs.add_parser("run", help="run a scenario and write its results")
@@ -385,7 +395,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error, already printed as one line (2)
+        return exc.code if isinstance(exc.code, int) else 2
     if getattr(args, "only_registered", False):
         from .trust import ONLY_REGISTERED_ENV
 

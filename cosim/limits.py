@@ -15,6 +15,10 @@ MAX_BUFFER_BYTES = 2 * 1024**3
 GRID_TOLERANCE = 1e-6
 #: Runs of one sweep (design points × group values × replicates).
 MAX_RUNS = 100_000
+#: Nesting of a YAML file (a scenario is a few levels deep; the parser recurses per level).
+MAX_YAML_DEPTH = 100
+#: Size of a scenario or sweep file.
+MAX_YAML_BYTES = 16 * 1024**2
 #: Nodes a YAML file may expand to through aliases (``*name`` repeats ``&name``'s nodes).
 MAX_YAML_NODES = 1_000_000
 

@@ -16,7 +16,7 @@ import yaml
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import ScenarioError
-from .limits import GRID_TOLERANCE, MAX_STEPS, MAX_YAML_NODES
+from .limits import GRID_TOLERANCE, MAX_STEPS, MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
 from .timegrid import TimeGrid
 from .values import resolve as resolve_values
 
@@ -106,6 +106,14 @@ class Scenario(_Strict):
     # sweep run keys (a sweep has its own timeout_s)
     timeout_s: float | None = Field(None, gt=0, exclude=True, description="wall-clock limit of `cosim run` (s)")
 
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, value: str) -> str:
+        # the default result folder is results/<name>: a path here would write elsewhere
+        if value in (".", "..") or any(c in value for c in "/\\\0"):
+            raise ValueError(f"'{value}' is not a plain name (no '/', '\\', '.' or '..'): it names results/<name>")
+        return value
+
     @field_validator("components", "links")
     @classmethod
     def _identifiers(cls, value: dict) -> dict:
@@ -123,6 +131,10 @@ class Scenario(_Strict):
                               f"(at most {MAX_STEPS:.0e})")
         if round(steps) < 1:
             raise _KeyedError(("duration_s",), f"{self.duration_s:g} s is shorter than one step (step_s={self.step_s:g} s)")
+        periods = [(("components", n, "period_s"), c.period_s) for n, c in self.components.items()]
+        for loc, period in [*periods, (("record", "period_s"), self.record.period_s)]:
+            if period is not None and not period / self.step_s <= MAX_STEPS:
+                raise _KeyedError(loc, f"{period:g} s is more than {MAX_STEPS:.0e} steps of step_s={self.step_s:g} s")
         for name, link in self.links.items():
             for key in ("latency_s", "jitter_s"):
                 value = getattr(link, key)
@@ -304,7 +316,8 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
 
 
 class AliasBomb(yaml.YAMLError):
-    """A document whose aliases expand beyond :data:`~cosim.limits.MAX_YAML_NODES` nodes."""
+    """A document whose aliases expand beyond :data:`~cosim.limits.MAX_YAML_NODES` nodes, or
+    nested deeper than :data:`~cosim.limits.MAX_YAML_DEPTH`."""
 
 
 def _expanded_size(root: yaml.Node) -> int:
@@ -329,6 +342,21 @@ def _expanded_size(root: yaml.Node) -> int:
     return sizes.get(id(root), 0)
 
 
+def _compose_bounded(self: _UniqueKeyLoader, parent, index):
+    """Compose a node, refusing nesting beyond :data:`~cosim.limits.MAX_YAML_DEPTH` levels."""
+    depth = getattr(self, "_depth", 0)
+    if depth >= MAX_YAML_DEPTH:
+        raise AliasBomb(f"nested more than {MAX_YAML_DEPTH} levels deep")
+    self._depth = depth + 1
+    try:
+        return yaml.SafeLoader.compose_node(self, parent, index)
+    finally:
+        self._depth = depth
+
+
+_UniqueKeyLoader.compose_node = _compose_bounded
+
+
 def _construct_bounded(self: _UniqueKeyLoader, node: yaml.Node):
     size = _expanded_size(node)
     if size > MAX_YAML_NODES:
@@ -344,15 +372,20 @@ def load_raw(path: str | Path) -> dict:
     path = Path(path)
     source = str(path)
     try:
+        if path.stat().st_size > MAX_YAML_BYTES:
+            raise ScenarioError(source, "", f"the file is {path.stat().st_size / 1024**2:.0f} MB (a scenario or sweep "
+                                f"file is at most {MAX_YAML_BYTES // 1024**2} MB)")
         text = path.read_text()
     except FileNotFoundError:
         raise ScenarioError(source, "", "file not found") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read the file ({exc.__class__.__name__})") from None
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except AliasBomb as exc:
         raise ScenarioError(source, "", f"not accepted: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(source, "", "not accepted: nested too deeply") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""

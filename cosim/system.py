@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .component import Component, ComponentError
 from .components import FmuComponent, available, builtin_fmu, native_class
-from .errors import ScenarioError
+from .errors import CosimError, ScenarioError
 from .limits import MAX_BUFFER_BYTES, byte_size
 from .links import LinkTiming
 from .scenario import LinkSpec, Scenario
@@ -61,6 +61,11 @@ def _names(component: Component, causality: str) -> list[str]:
     return [v.name for v in component.variables if v.causality == causality]
 
 
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
 def _short(names: list[str], limit: int = 12) -> str:
     if not names:
         return "none"
@@ -88,6 +93,9 @@ def load_component(name: str, spec, base_dir: Path, source: str, build_dir: Path
             raise ScenarioError(source, f"{key}.options", f"not accepted by '{spec.native}': {exc}") from None
         except (ValueError, ComponentError) as exc:
             raise ScenarioError(source, f"{key}.options", str(exc)) from None
+        except Exception as exc:  # noqa: BLE001 - a component's own failure to start, as one line
+            raise ScenarioError(source, f"{key}.options", f"'{spec.native}' failed to start: "
+                                f"{_first_line(exc)}") from None
     fmu = spec.fmu
     if fmu.startswith("builtin:"):
         builtin = fmu.removeprefix("builtin:")
@@ -101,6 +109,10 @@ def load_component(name: str, spec, base_dir: Path, source: str, build_dir: Path
             raise ScenarioError(source, f"{key}.options", f"not accepted by builtin:{builtin}: {exc}") from None
         except ValueError as exc:
             raise ScenarioError(source, f"{key}.options", str(exc)) from None
+        except RuntimeError as exc:  # the build itself failed (compiler, code generation)
+            raise CosimError(f"{source}: {key}.fmu: building builtin:{builtin} failed: {_first_line(exc)}") from None
+        except Exception as exc:  # noqa: BLE001 - options the builder chokes on, as one line
+            raise ScenarioError(source, f"{key}.options", f"builtin:{builtin} refused them: {_first_line(exc)}") from None
     else:
         if spec.options:
             raise ScenarioError(source, f"{key}.options", "only builtin FMUs and native components take options")

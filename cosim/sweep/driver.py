@@ -10,7 +10,7 @@ from ..errors import ScenarioError
 from ..outdir import check_out
 from ..supervise import sweep_stale_roots
 from .design import plan_runs
-from .executors import make_executor
+from .executors import check_executor, make_executor
 from .resolve import make_tasks
 from .spec import load_sweep
 from .store import Store, is_store
@@ -74,6 +74,7 @@ def run_sweep(sweep_file: str | Path, out: str | Path | None = None, executor: s
         For a bad sweep file (exit code 2), or an existing store without ``resume``.
     """
     sweep_file = Path(sweep_file)
+    check_executor(executor, workers, scheduler)
     if out is not None:
         out = check_out(out, accept=is_store, what="a sweep store")
     spec, base, base_file = load_sweep(sweep_file)

@@ -28,7 +28,7 @@ from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from ..errors import CosimError
+from ..errors import CosimError, ScenarioError
 from .resolve import RunTask
 from .task import RunOutcome, execute_task, failed
 
@@ -36,6 +36,8 @@ from .task import RunOutcome, execute_task, failed
 START_TOPIC = "cosim-sweep-start"
 #: How long a submitted task may wait for a free worker before its timeout counts anyway (s).
 _START_GRACE_S = 60.0
+#: Worker processes of an embedded cluster (each imports the whole stack: ~150 MB).
+MAX_WORKERS = 64
 #: Runs in flight per worker thread (running + queued on the worker).
 _QUEUED_PER_WORKER = 2
 
@@ -321,14 +323,21 @@ class DaskExecutor(Executor):
                 yield failed(task, f"timeout after {task.timeout_s:g} s", started[0], task.timeout_s)
 
 
+def check_executor(kind: str, workers: int | None = None, scheduler: str | None = None) -> None:
+    """Refuse an executor that cannot be made, before a sweep writes anything (exit code 2)."""
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise ScenarioError("--workers", str(workers), f"expected 1 to {MAX_WORKERS} worker processes")
+    if kind not in ("serial", "local", "dask"):
+        raise ScenarioError("--executor", kind, "unknown executor (serial, local, dask)")
+    if kind == "dask" and not scheduler:
+        raise ScenarioError("--executor", kind, "the dask executor needs --scheduler ADDRESS")
+
+
 def make_executor(kind: str, workers: int | None = None, scheduler: str | None = None) -> Executor:
     """``serial``, ``local`` (embedded Dask cluster) or ``dask`` (needs ``scheduler``)."""
+    check_executor(kind, workers, scheduler)
     if kind == "serial":
         return SerialExecutor()
-    if kind not in ("local", "dask"):
-        raise ValueError(f"unknown executor '{kind}' (serial, local, dask)")
-    if kind == "dask" and not scheduler:
-        raise CosimError("the dask executor needs --scheduler ADDRESS")
     try:
         import distributed  # noqa: F401 - only to give a one-line hint when it is missing
     except ImportError:

@@ -145,6 +145,13 @@ class SweepSpec(_Strict):
     map: MapSpec = Field(default_factory=MapSpec)
     prediction: PredictionSpec | None = None
 
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, value: str) -> str:
+        if value in (".", "..") or any(c in value for c in "/\\\0"):
+            raise ValueError(f"'{value}' is not a plain name (no '/', '\\', '.' or '..'): it names results/sweeps/<name>")
+        return value
+
     @field_validator("axes", "group")
     @classmethod
     def _names(cls, value: dict) -> dict:

@@ -105,8 +105,22 @@ CASES = [
     Case("infinite parameter", "components.g.parameters.k: Input should be a finite number",
          sub('{fmu: "GAIN"}', '{fmu: "GAIN", parameters: {k: .inf}}')),
     Case("override to infinity", "duration_s: Input should be a finite number", SCENARIO, ("--set", "duration_s=.inf")),
+    Case("component period 1e300", "components.g.period_s: 1e+300 s is more than 1e+09 steps",
+         sub('{fmu: "GAIN"}', '{fmu: "GAIN", period_s: 1.0e+300}')),
     # files and names
     Case("YAML alias bomb in options", "aliases expand to more than 1000000 values", YAML_BOMB),
+    Case("YAML nested 20,000 deep", "not accepted: nested more than 100 levels deep", "[" * 20000 + "]" * 20000),
+    Case("YAML with a Python tag", "could not determine a constructor", SCENARIO + "x: !!python/object/apply:os.system [touch PWNED]\n"),
+    Case("not UTF-8", "cannot read the file (UnicodeDecodeError)", "step_s: \udcff\n"),
+    Case("name that is a path", "name: '../../evil' is not a plain name", "name: ../../evil\n" + SCENARIO),
+    Case("sweep name that is a path", "name: '/tmp/evil' is not a plain name", sweep="name: /tmp/evil\n" + SWEEP),
+    Case("sweep with 0 workers", "--workers: 0: expected 1 to 64", sweep=SWEEP, args=("--workers", "0")),
+    Case("sweep with 10,000 workers", "--workers: 10000: expected 1 to 64", sweep=SWEEP, args=("--workers", "10000")),
+    Case("a missing argument", "cosim run: the following arguments are required: scenario", verb="bare-run"),
+    Case("timeout not a number", "argument --timeout: invalid float value", SCENARIO, ("--timeout", "soon")),
+    Case("negative timeout", "--timeout: -1.0: expected a positive number", SCENARIO, ("--timeout", "-1")),
+    Case("native that fails to start", "'collections:OrderedDict' is a class that is not a component",
+         sub('{fmu: "GAIN"}', '{native: "collections:OrderedDict"}')),
     Case("misspelt link in --set", "links.chan: no link 'chan' (links: chain)", SCENARIO, ("--set", "links.chan.latency_s=0.01")),
     Case("misspelt component in --set", "components.gg: no component 'gg' (components: i, g)", SCENARIO,
          ("--set", "components.gg.period_s=0.002")),
@@ -203,13 +217,15 @@ def temp_entries() -> set[str]:
 
 def argv_of(case: Case, tmp: Path, fill) -> list[str]:
     if case.scenario is not None:
-        (tmp / "s.yaml").write_text(fill(case.scenario))
+        (tmp / "s.yaml").write_bytes(fill(case.scenario).encode("utf-8", "surrogateescape"))
     elif case.sweep is not None:
         (tmp / "s.yaml").write_text(fill(SCENARIO))
         (tmp / "w.yaml").write_text(fill(case.sweep))
     (tmp / "locked").mkdir()
     os.chmod(tmp / "locked", 0o500)
     args = [fill(a) for a in case.args]
+    if case.verb == "bare-run":
+        return ["run"]
     if case.verb == "validate":
         return ["validate", *args]
     if case.verb == "analyze":
