@@ -81,6 +81,7 @@ class FmuComponent(Component):
             raise ComponentError(f"{self.path}: FMI {self.description.fmiVersion} is not supported (FMI 2.0 CS only)")
         if self.description.coSimulation is None:
             raise ComponentError(f"{self.path}: not a Co-Simulation FMU")
+        self._check_binary()
         self._fmi_vars = list(self.description.modelVariables)
         self._variables = [
             Variable(
@@ -104,6 +105,20 @@ class FmuComponent(Component):
     def variables(self) -> Sequence[Variable]:
         return self._variables
 
+    def _check_binary(self) -> None:
+        """A shared library for this platform is in the archive (refused before any set-up)."""
+        import zipfile
+
+        from fmpy import platform, sharedLibraryExtension
+
+        binary = f"binaries/{platform}/{self.description.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+        with zipfile.ZipFile(self.path) as archive:
+            names = archive.namelist()
+        if binary not in names:
+            shipped = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            raise ComponentError(f"{self.path}: no binary for this platform ({binary}; the FMU has "
+                                 f"{', '.join(shipped) or 'no binaries'})")
+
     def fingerprint(self) -> str:
         return file_sha256(self.path)
 
@@ -119,12 +134,16 @@ class FmuComponent(Component):
         self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="cosim-fmu-"))
         _EXTRACTED.add(self._unzipped)
         cs = self.description.coSimulation
-        self._slave = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self._unzipped,
-            modelIdentifier=cs.modelIdentifier,
-            instanceName=self.instance_name,
-        )
+        try:
+            self._slave = FMU2Slave(
+                guid=self.description.guid,
+                unzipDirectory=self._unzipped,
+                modelIdentifier=cs.modelIdentifier,
+                instanceName=self.instance_name,
+            )
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions for a library that does not load
+            detail = str(exc).rsplit(". ", 1)[-1].replace(f"{self._unzipped}/", "")
+            raise ComponentError(f"component '{self.instance_name}': its binary does not load ({detail})") from None
 
         def sink(status: int, category: str, message: str) -> None:
             self._log.append(f"[{_STATUS.get(status, status)}] {message.strip()}")

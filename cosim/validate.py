@@ -61,6 +61,8 @@ def validate_fmu_file(path: Path) -> list[str]:
             return ["non-finite outputs after one step with default values"]
     except ComponentError as exc:
         return [f"smoke run failed: {exc}"]
+    except Exception as exc:  # noqa: BLE001 - whatever the FMU's code does, reported as one line
+        return [f"smoke run failed: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"]
     finally:
         component.terminate()
     return []

@@ -60,6 +60,11 @@ def hostile_fmu(path: Path, kind: str, good: Path) -> Path:
     """The valid FMU ``good`` with one hostile entry added."""
     with zipfile.ZipFile(good) as archive:
         entries = [(i.filename, archive.read(i), i.external_attr >> 16) for i in archive.infolist()]
+    if kind in ("nobinary", "badbinary"):
+        binaries = [e for e in entries if e[0].startswith("binaries/")]
+        others = [e for e in entries if not e[0].startswith("binaries/")]
+        changed = [] if kind == "nobinary" else [(name, b"not a shared library", mode) for name, _, mode in binaries]
+        return _archive(path, [*others, *changed])
     extra = {"absolute": ("/tmp/cosim-evil", b"x", 0o644), "dotdot": ("resources/../../cosim-evil", b"x", 0o644),
              "symlink": ("resources/passwd", b"/etc/passwd", stat.S_IFLNK | 0o777),
              "bomb": ("resources/zeros", b"\0" * (1100 * MB), 0o644)}[kind]
@@ -155,6 +160,12 @@ CASES = [
       for kind, phrase in [("absolute", "unsafe FMU archive: entry '/tmp/cosim-evil' has an absolute path"),
                            ("dotdot", "unsafe FMU archive: entry 'resources/../../cosim-evil' points outside"),
                            ("symlink", "unsafe FMU archive: entry 'resources/passwd' is a symbolic link")]],
+    Case("FMU without a binary for this platform", "no binary for this platform (binaries/linux64/gain_1ms.so; the FMU has no binaries)",
+         sub('{fmu: "GAIN"}', '{fmu: "HOSTILE_nobinary"}')),
+    Case("FMU whose binary does not load", "components.g: set-up failed: component 'g': its binary does not load",
+         sub('{fmu: "GAIN"}', '{fmu: "HOSTILE_badbinary"}')),
+    Case("validate an FMU whose binary does not load", "smoke run failed: component 'validate': its binary does not load",
+         verb="validate", args=("HOSTILE_badbinary",)),
     # output folders, found before the run
     Case("--out below a file", "lies below", SCENARIO, ("--out", "{tmp}/s.yaml/out")),
     Case("--out is a file", "is a file, not a folder", SCENARIO, ("--out", "{tmp}/s.yaml")),
@@ -196,7 +207,7 @@ def ctx(tmp_path, integrator_fmu, gain_fmu, fmu_dir):
 
     def fill(text: str) -> str:
         text = text.replace('"INTEGRATOR"', f'"{integrator_fmu}"').replace('"GAIN"', f'"{gain_fmu}"').replace("{tmp}", str(tmp_path))
-        for kind in ("absolute", "dotdot", "symlink", "bomb"):
+        for kind in ("absolute", "dotdot", "symlink", "bomb", "nobinary", "badbinary"):
             if f"HOSTILE_{kind}" in text:
                 if kind not in hostile:
                     hostile[kind] = hostile_fmu(fmu_dir / f"hostile_{kind}.fmu", kind, gain_fmu)
