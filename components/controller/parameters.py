@@ -98,6 +98,10 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("contact_gap_m", "m", 0.005,
               "paper law: the seat constraint applies while the seat point is within this of its start height", 0.0),
     Parameter("max_joint_acceleration", "rad/s2", 100.0, "bound on every planned joint acceleration", 0.0, True),
+    Parameter("start_blend_s", "s", 0.1,
+              "both laws: the output torque starts at the torques that hold the measured posture at rest "
+              "(seat force normal to the seat, smallest torques: what a body started at rest is held by) "
+              "and blends into the QP's over this time (minimum jerk); 0: the QP's from the first sample", 0.0),
 )
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}

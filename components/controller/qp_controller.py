@@ -43,6 +43,7 @@ from components.controller.parameters import (
     validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES, QpLaw
+from components.controller.references import minimum_jerk
 from cosim.fmus.spec import FmuSpec, Port
 
 #: A solution may violate a bound or row by this much, relative to (1 + |bound|).
@@ -101,6 +102,8 @@ DIAGNOSTIC_OUTPUTS = (
     Port("invalid_parameter_index", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
     Port("parameter_error", "", 0.0,
          "0 if the parameters are valid, else NaN: the FMU then refuses initialisation with an error"),
+    Port("momentum_rate_reference", "N.m", 0.0, "desired rate of angular momentum at the CoM (task 1's reference)"),
+    Port("head_height_reference", "m", 0.0, "head height reference (task 2)"),
 )
 
 
@@ -235,6 +238,16 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     status = ca.if_else(inputs_ok, ca.if_else(ok, 0, 1), 2)
 
     tau_new, seat_force = law.torques(q, dq, z, p)
+    # Start: the torques that hold the measured posture at rest with a seat force normal to the
+    # seat (the smallest such), blended into the QP's. A body started at rest is held by those
+    # (its seat friction is zero at rest), while the QP's seated plan leans on seat friction:
+    # without the blend its first torque is a step that jolts the body at t = 0.
+    gravity = body.G(q)
+    seat_normal = body.points["seat"].jacobian(q)[1, :].T
+    holding = -gravity - seat_normal * (-(seat_normal.T @ gravity) / (seat_normal.T @ seat_normal))
+    blend_s = p[PARAMETER_INDEX["start_blend_s"]]
+    holding_share = ca.if_else(blend_s > 0, minimum_jerk(time_s, 1.0, 0.0, ca.fmax(blend_s, 1e-9))[0], 0.0)
+    tau_new = holding_share * holding + (1 - holding_share) * tau_new
     tau = ca.if_else(code > 0, ca.DM.zeros(3), ca.if_else(ok, tau_new, tau_last))
     seat_force = ca.if_else(ok, seat_force, ca.DM.zeros(2))
     z_safe = ca.if_else(ok, z, ca.DM.zeros(z.numel()))
@@ -257,9 +270,16 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     active = ca.sum1(ca.if_else(ca.fabs(sol["lam_a"]) > ACTIVE_MULTIPLIER, 1, 0)) + \
         ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
     seat_active = ca.if_else(paper, ca.if_else(seat_y - seat_height <= p[PARAMETER_INDEX["contact_gap_m"]], 1, 0), seated)
+    # The references the tasks tracked, from the plan and its errors: what the body's own
+    # motion is compared with (components/sts/metrics.py).
+    momentum = body.angular_momentum
+    planned_rate = momentum.jacobian(q) @ z_safe[0:3] + momentum.drift(q, dq)
+    momentum_reference = ca.if_else(inputs_ok, planned_rate - momentum_error, 0.0)
+    head_reference = ca.if_else(inputs_ok, head_y - head_error, 0.0)
     y = ca.vertcat(
         tau, seat_force[1], seat_force[0], status, x_next[3], ca.if_else(ok, active, 0),
         momentum_error, head_error, cop_x, xi, seat_active, time_s, code, ca.if_else(code > 0, float("nan"), 0.0),
+        momentum_reference, head_reference,
     )
     return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 
