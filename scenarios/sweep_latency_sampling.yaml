@@ -38,29 +38,24 @@ group:
       QP: {fmu: "builtin:qp_controller", options: {mass_kg: 92.0, height_m: 1.93}}
       PD: {fmu: "builtin:pd_controller", options: {mass_kg: 92.0, height_m: 1.93, knee_angle_rad: 1.95}}
 metrics:
+  # what the body did (components/sts/metrics.py): stood, did_not_finish, stayed_seated,
+  # sat_back, fell, or invalid when a physical-validity check failed
+  outcome: outcome
   stood_up: stood_up
+  physically_valid: physically_valid
   rise_time_s: rise_time_s
-  peak_vertical_force_bw: peak_vertical_force_bw
+  peak_feet_vertical_force_bw: peak_feet_vertical_force_bw
   min_cop_margin_after_seat_off_m: min_cop_margin_after_seat_off_m
   # the PD reports no QP diagnostics: empty for it
   qp_failures: get("qp_failures")
-  # still upright (HAT, knee, hip within 10 deg) and nearly still at the end of the run: a
-  # standing posture that tips or rings after the 0.5 s hold of stood_up is not stable
-  upright_at_end: >-
-    abs(final("body.q_knee")) < 0.1745 and abs(final("body.q_hip")) < 0.1745
-    and abs(final("body.q_ankle") + final("body.q_knee") + final("body.q_hip")) < 0.1745
-    and abs(final("body.com_vx")) < 0.05 and abs(final("body.com_vy")) < 0.05
-  # physical validity: the recorded CoP never left the foot after seat-off
-  cop_in_foot: >-
-    stood_up and min_cop_margin_after_seat_off_m != None and min_cop_margin_after_seat_off_m >= 0
-# success is the motion (stood up and still standing at the end); the CoP validity has its own
-# map (cop_in_foot): the PD's CoP leaves the foot even at nominal timing, which would hide the
-# effect of latency and sampling on its success map
-success: stood_up and upright_at_end
+# success is the outcome: stood up, still standing at the end (HAT, knee, hip within 10 deg of
+# upright and the CoM still), and no physical-validity check failed (a run whose feet pull the
+# floor, whose CoP leaves the foot or whose contacts leave their friction cone is never a success)
+success: outcome == "stood"
 map:
   x: latency_s
   y: period_s
-  metrics: [success, cop_in_foot, rise_time_s, peak_vertical_force_bw, min_cop_margin_after_seat_off_m, qp_failures]
+  metrics: [success, stood_up, physically_valid, rise_time_s, peak_feet_vertical_force_bw, min_cop_margin_after_seat_off_m, qp_failures]
 prediction:
   function: components.sts.prediction:standing_stability
   options: {period_axis: period_s, latency_axis: latency_s}

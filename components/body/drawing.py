@@ -30,12 +30,14 @@ def skeleton(params: BodyParameters, q: np.ndarray) -> np.ndarray:
 
 
 def _draw_chair(ax, params: BodyParameters, seat_height_m: float, q0: np.ndarray, offset_x: float = 0.0) -> None:
-    """The seat as a short board under the buttock point of the initial posture."""
+    """The seat surface (the modelled contact plane) under the buttock point of the initial posture.
+
+    Only what the body models is drawn: the seat's surface, no backrest or chair legs.
+    """
     contact_x = seat_contact_point(params, q0)[0]
     back, front = contact_x - 0.15, contact_x + 0.25
     ax.plot([back + offset_x, front + offset_x], [seat_height_m, seat_height_m], color="0.55", lw=4,
             solid_capstyle="butt")
-    ax.plot([back + offset_x, back + offset_x], [0.0, seat_height_m + 0.45], color="0.55", lw=2)
 
 
 def draw_strip(params: BodyParameters, times: np.ndarray, q: np.ndarray, path: Path, frames: int = 7,

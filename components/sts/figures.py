@@ -41,23 +41,31 @@ def joints(rise: Rise, path: Path, seat_off=None, stand_at=None) -> Path:
     return save(fig, path)
 
 
-def fig4_wrench(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Path:
-    """The paper's Fig. 4: measured plate wrench against the inertial − gravity wrench."""
-    computed = rise.inertial_minus_gravity()
-    contact = rise.ground + rise.chair
+def fig4_wrench(rise: Rise, path: Path, check, plate: dict | None = None, seat_off=None) -> Path:
+    """The paper's Fig. 4 as the paper made it: plate against the inertial − gravity wrench.
+
+    ``check`` (:class:`components.sts.balance.WrenchCheck`): the plate at its samples and the
+    wrench from the recorded joint angles, both zero-phase filtered (5 Hz). Thin lines: the
+    body's exact inertial − gravity wrench (moment from the exact rate of angular momentum)
+    and the plate component's own causal output, which lags.
+    """
+    exact = rise.inertial_minus_gravity()
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    labels = ("R_x (N)", "R_y (N)", "M^O (N·m)")
+    labels = ("R_x (N)", "R_y (N)", "M^O_z (N·m)")
     keys = ("force_x", "force_y", "moment_z_ankle")
     for i, ax in enumerate(axes):
-        ax.plot(rise.time, computed[:, i], color="tab:red", lw=1.5, label="inertial − gravity (from the motion)")
-        ax.plot(rise.time, contact[:, i], color="tab:blue", lw=0.8, ls="--", label="ground + chair (unfiltered)")
+        ax.plot(check.time, check.plate[:, i], color="k", lw=1.8, label="plate, zero-phase 5 Hz (offline)")
+        ax.plot(check.time, check.motion[:, i], color="tab:red", lw=1.2, ls="--",
+                label="inertial − gravity from the joint angles, zero-phase 5 Hz")
+        ax.plot(rise.time, exact[:, i], color="tab:blue", lw=0.6, label="inertial − gravity, exact (unfiltered)")
         if plate is not None:
-            ax.plot(rise.time, plate[keys[i]], color="k", lw=1.0, label="force plate (sampled, filtered)")
+            ax.plot(rise.time, plate[keys[i]], color="0.6", lw=0.6, label="plate component output (causal filter, lags)")
         _mark(ax, seat_off)
         finish_axis(ax, labels[i], legend=False)
-    axes[0].legend(loc="best", fontsize=8)
+    axes[0].legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Fig. 4 — measured wrench vs. the wrench computed from the motion (eq. 1)")
+    fig.suptitle(f"Fig. 4 — plate vs. the wrench from the motion (eq. 1): largest difference "
+                 f"{100 * check.force_residual_bw:.2f} % BW, {check.moment_residual_nm:.2f} N·m")
     return save(fig, path)
 
 
@@ -73,19 +81,26 @@ def fig5_momentum(rise: Rise, path: Path, seat_off=None) -> Path:
 
 
 def cop(rise: Rise, path: Path, plate: dict | None, seat_off=None) -> Path:
-    """CoP (contact) and ZMP (inertial wrench) against the base of support after seat-off."""
+    """CoP (feet) and ZMP against the base of support, from seat-off on.
+
+    x is measured from O, the ankle joint's projection on the floor, +x forward.
+    """
     fig, ax = plt.subplots(figsize=(8, 3.5))
-    valid = rise.cop_valid > 0.5
-    ax.plot(rise.time[valid], rise.cop_x[valid], ".", ms=2, color="tab:blue", label="CoP (ground wrench)")
-    ax.plot(rise.time[valid], rise.zmp_x[valid], color="tab:red", lw=0.8, label="ZMP (inertial − gravity)")
-    if plate is not None:
-        plate_valid = plate["cop_valid"] > 0.5
-        ax.plot(rise.time[plate_valid], plate["cop_x"][plate_valid], color="k", lw=0.8, label="CoP (force plate)")
-    ax.axhspan(rise.params.heel_x_m, rise.params.toe_x_m, color="tab:green", alpha=0.12, label="base of support")
+    if seat_off is None:
+        ax.text(0.5, 0.5, "no seat-off: the subject never left the seat", transform=ax.transAxes, ha="center")
+    else:
+        after = rise.time >= seat_off
+        valid = after & (rise.cop_valid > 0.5)
+        ax.plot(rise.time[valid], rise.cop_x[valid], ".", ms=2, color="tab:blue", label="CoP of the feet (ground wrench)")
+        ax.plot(rise.time[valid], rise.zmp_x[valid], color="tab:red", lw=0.8, label="ZMP (inertial − gravity)")
+        if plate is not None:
+            plate_valid = after & (plate["cop_valid"] > 0.5)
+            ax.plot(rise.time[plate_valid], plate["cop_x"][plate_valid], color="k", lw=0.8,
+                    label="CoP (plate component, causal filter)")
+        ax.set_xlim(seat_off, rise.time[-1])
+    ax.axhspan(rise.params.heel_x_m, rise.params.toe_x_m, color="tab:green", alpha=0.12, label="base of support (heel–toe)")
     _mark(ax, seat_off)
     ax.set_xlabel("time (s)")
-    finish_axis(ax, "x (m)")
-    ax.set_title("Centre of pressure after seat-off")
+    finish_axis(ax, "x from the ankle (m)")
+    ax.set_title("Centre of pressure from seat-off on (origin: ankle on the floor, +x forward)")
     return save(fig, path)
-
-

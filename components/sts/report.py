@@ -1,8 +1,8 @@
 """The post-processing hook of sit-to-stand scenarios: metrics, figures and one HTML page.
 
 Scenarios name it as ``postprocess: components.sts.report:postprocess``. It reads the body's
-parameters from the scenario (component ``body``), the force plate (``plate``) and controller
-(``controller``) outputs when they were recorded, and writes into the result folder.
+resolved parameters from the scenario (component ``body``), the force plate (``plate``) and
+controller (``controller``) outputs when they were recorded, and writes into the result folder.
 """
 
 from __future__ import annotations
@@ -13,12 +13,30 @@ from pathlib import Path
 import numpy as np
 
 from components.body.anthropometrics import BodyParameters
+from components.body.plant import resolve_parameters
 
-from . import figures
+from . import balance, figures, validity
 from .metrics import compute
 from .signals import Rise
 
 PLATE_SIGNALS = ("force_x", "force_y", "moment_z_ankle", "cop_x", "cop_valid")
+PLATE_INPUTS = ("ground_fx", "ground_fy", "ground_mz", "chair_fx", "chair_fy", "chair_mz")
+
+#: What each figure shows, for its caption.
+CAPTIONS = {
+    "joints": "Joint angles, velocities and per-leg torques against time; seat-off (dashed) and the start of "
+              "standing (dotted).",
+    "fig4_wrench": "Paper Fig. 4: the wrench under chair and feet as a plate measures it (processed offline, "
+                   "zero-phase 5 Hz) against the inertial − gravity wrench computed from the joint angles alone "
+                   "(filtered and differentiated the same way); thin: the exact wrench and the plate component's "
+                   "causal output.",
+    "fig5_angular_momentum": "Paper Fig. 5: angular momentum about the whole-body centre of mass.",
+    "cop": "Centre of pressure of the feet and ZMP from seat-off on, against the base of support; x from the "
+           "ankle's projection on the floor, forward positive.",
+    "stick_strip": "Postures at equal time intervals (segments, CoM); the seat surface is the only part of the "
+                   "chair that is modelled.",
+    "motion": "The rise as an animation.",
+}
 
 
 def _outputs(frame, component: str, names=None) -> dict[str, np.ndarray] | None:
@@ -33,42 +51,74 @@ def _outputs(frame, component: str, names=None) -> dict[str, np.ndarray] | None:
     return found
 
 
+def _component(info: dict, name: str) -> dict:
+    return info["scenario"]["components"].get(name) or {}
+
+
+def body_settings(info: dict) -> dict:
+    """The body's parameters as the body resolved them (its defaults where the scenario is silent)."""
+    return resolve_parameters(_component(info, "body").get("parameters", {}))
+
+
 def body_parameters(info: dict) -> BodyParameters:
     """The body the scenario simulated (mass, height, table from the ``body`` component)."""
-    body = info["scenario"]["components"].get("body", {})
-    parameters = body.get("parameters", {})
-    options = body.get("options", {})
-    return BodyParameters.from_subject(
-        parameters.get("mass_kg", 92.0), parameters.get("height_m", 1.93), options.get("table", "de_leva")
-    )
+    settings = body_settings(info)
+    table = _component(info, "body").get("options", {}).get("table", "de_leva")
+    return BodyParameters.from_subject(settings["mass_kg"], settings["height_m"], table)
+
+
+def torque_limits(info: dict) -> tuple[float, float, float] | None:
+    """The controller's torque limits (N·m), for the builtin controllers; None otherwise."""
+    controller = _component(info, "controller")
+    if controller.get("fmu") not in ("builtin:qp_controller", "builtin:pd_controller"):
+        return None
+    from components.controller.parameters import TORQUE_LIMIT_PER_KG
+    from components.controller.qp_controller import controller_body
+
+    options = controller.get("options", {})
+    mass = controller_body(options.get("mass_kg", 75.0), options.get("height_m", 1.75),
+                           options.get("table", "de_leva")).total_mass_kg
+    given = {**options.get("parameters", {}), **controller.get("parameters", {})}
+    return tuple(float(given.get(f"tau_max_{j}", TORQUE_LIMIT_PER_KG[f"tau_max_{j}"] * mass))
+                 for j in ("ankle", "knee", "hip"))
+
+
+def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]:
+    rise = Rise.from_frame(frame, body_parameters(info))
+    plate = _outputs(frame, "plate", PLATE_SIGNALS)
+    inputs = _outputs(frame, "plate", PLATE_INPUTS)
+    plate_input = None if inputs is None else np.column_stack(
+        [inputs[f"ground_{c}"] + inputs[f"chair_{c}"] for c in ("fx", "fy", "mz")])
+    period = info.get("components", {}).get("plate", {}).get("period_s")
+    if period is None:
+        period = _component(info, "plate").get("period_s")
+    setting = validity.Setting.from_parameters(body_settings(info), _component(info, "body").get("options", {}).get(
+        "foot_model", "welded"), torque_limits(info))
+    # Without a plate, eq. (1) is checked on the body's contact wrench at the record's rate.
+    check = balance.check(rise, period if plate is not None and period else float(np.median(np.diff(rise.time))),
+                          plate_input)
+    summary = compute(rise, plate, _outputs(frame, "controller"), setting, check)
+    return summary, rise, plate, check
 
 
 def summarize(result, folder: Path) -> dict:
     """The summary of a sit-to-stand run without figures (for sweeps: many runs, no pictures)."""
-    frame = result.frame
-    rise = Rise.from_frame(frame, body_parameters(result.info))
-    return compute(rise, _outputs(frame, "plate", PLATE_SIGNALS), _outputs(frame, "controller"))
+    return _summary(result.frame, result.info)[0]
 
 
 def postprocess(result, folder: Path) -> dict:
     """Compute the summary of a sit-to-stand run and draw its figures into ``folder``."""
-    frame = result.frame
-    params = body_parameters(result.info)
-    rise = Rise.from_frame(frame, params)
-    plate = _outputs(frame, "plate", PLATE_SIGNALS)
-    controller = _outputs(frame, "controller")
-    summary = compute(rise, plate, controller)
+    summary, rise, plate, check = _summary(result.frame, result.info)
     seat_off = summary["seat_off_s"]["value"]
     stand_at = summary["time_to_stand_s"]["value"]
     drawn = [
         figures.joints(rise, folder / "joints.png", seat_off, stand_at),
-        figures.fig4_wrench(rise, folder / "fig4_wrench.png", plate, seat_off),
+        figures.fig4_wrench(rise, folder / "fig4_wrench.png", check, plate, seat_off),
         figures.fig5_momentum(rise, folder / "fig5_angular_momentum.png", seat_off),
         figures.cop(rise, folder / "cop.png", plate, seat_off),
     ]
-    seat = result.info["scenario"]["components"].get("body", {}).get("parameters", {}).get("seat_height_m", 0.45)
-    drawn += _stick_figures(rise, folder, seat)
-    _html(folder / "report.html", result.info, summary, drawn)
+    drawn += _stick_figures(rise, folder, body_settings(result.info)["seat_height_m"])
+    write_html(folder / "report.html", result.info, summary, drawn)
     return summary
 
 
@@ -81,27 +131,141 @@ def _stick_figures(rise: Rise, folder: Path, seat_height_m: float) -> list[Path]
     return [strip, gif]
 
 
-def _html(path: Path, info: dict, summary: dict, images: list[Path]) -> None:
+def overrides(info: dict) -> dict | None:
+    """Keys of the simulated scenario that differ from its file (``--set``), or None if unknown."""
+    from cosim.scenario import load_scenario
+
+    try:
+        written, _ = load_scenario(info["source"])
+    except Exception:  # noqa: BLE001 - the file moved or is not a scenario: say "unknown"
+        return None
+    found: dict = {}
+
+    def walk(a, b, key):
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b)):
+                walk(a.get(k), b.get(k), f"{key}.{k}" if key else str(k))
+        elif a != b:
+            found[key] = b
+
+    walk(written.model_dump(mode="json", by_alias=True), info["scenario"], "")
+    return found
+
+
+def _text(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _setup_rows(info: dict) -> list[tuple[str, str]]:
+    body = body_settings(info)
+    body_options = _component(info, "body").get("options", {})
+    params = body_parameters(info)
+    controller = _component(info, "controller")
+    options = controller.get("options", {})
+    rows = [
+        ("subject", f"{body['mass_kg']:g} kg, {body['height_m']:g} m ({body_options.get('table', 'de_leva')} table); "
+                    f"shank {params.shank.length_m:.3f} m, thigh {params.thigh.length_m:.3f} m, HAT {params.hat.length_m:.3f} m"),
+        ("chair", f"seat at {body['seat_height_m']:g} m, contact {'on' if body['seat_contact'] else 'off'}, "
+                  f"friction {body['friction_coefficient']:g}; start seated: {body['start_seated']}, "
+                  f"trunk {body['trunk_angle_rad']:g} rad, knee {body['knee_angle_rad']:g} rad"),
+        ("feet", f"{body_options.get('foot_model', 'welded')}, heel {params.heel_x_m:.3f} m to toe {params.toe_x_m:.3f} m "
+                 f"from the ankle, ground friction {body['ground_friction_coefficient']:g}"),
+        ("controller", f"{controller.get('fmu') or controller.get('native')}, period {controller.get('period_s')} s; "
+                       f"options {options or '{}'}; parameters {controller.get('parameters') or '{}'}"),
+    ]
+    if "mass_kg" in options and (options.get("mass_kg") != body["mass_kg"] or options.get("height_m") != body["height_m"]):
+        rows.append(("model mismatch", f"the controller's model is {options.get('mass_kg')} kg, {options.get('height_m')} m; "
+                                       f"the body is {body['mass_kg']:g} kg, {body['height_m']:g} m"))
+    links = info.get("links", {})
+    rows.append(("links", ", ".join(f"{n}: latency {v['latency_s']:g} s" for n, v in links.items()) or "none"))
+    return rows
+
+
+def write_html(path: Path, info: dict, summary: dict, images: list[Path]) -> None:
+    """One self-contained page: what was run, the outcome, every metric, the checks, the figures.
+
+    An inline script records script errors and images that fail to load into
+    ``#page-check`` (``data-errors``, ``data-broken-images``), so that a browser test can read
+    them from the rendered page.
+    """
+    esc = html.escape
     rows = []
+    checks = []
     for key, entry in summary.items():
-        value = entry.get("value")
-        text = "—" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
-        verdict = {True: "✓", False: "✗ outside", None: ""}[entry.get("in_range")]
-        rows.append(
-            f"<tr><td>{html.escape(key)}</td><td>{html.escape(text)} {html.escape(entry.get('unit', ''))}</td>"
-            f"<td>{html.escape(entry.get('reference', ''))}</td><td>{verdict}</td></tr>"
-        )
-    pictures = "\n".join(f'<figure><img src="{p.name}" alt="{p.stem}"><figcaption>{p.stem}</figcaption></figure>' for p in images)
-    name = html.escape(info["scenario"].get("name") or Path(info["source"]).stem)
+        if key.startswith("check_"):
+            checks.append(
+                f"<tr><td>{esc(key[6:])}</td><td>{esc(_text(entry['value']))} {esc(entry.get('unit', ''))}</td>"
+                f"<td>{'violated' if entry.get('violated') else 'ok'}</td><td>{esc(_text(entry.get('first_s')))}</td>"
+                f"<td>{'yes' if entry.get('invalidates') else 'no (reported)'}</td><td>{esc(entry.get('description', ''))}</td></tr>")
+            continue
+        verdict = {True: "✓ in range", False: "✗ outside", None: ""}[entry.get("in_range")]
+        if entry.get("not_rated"):
+            verdict = f"not rated: {entry['not_rated']}"
+        rows.append(f"<tr><td>{esc(key)}</td><td>{esc(_text(entry.get('value')))}</td><td>{esc(entry.get('unit', ''))}</td>"
+                    f"<td>{esc(entry.get('reference', ''))}</td><td>{esc(verdict)}</td></tr>")
+    setup = "".join(f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in _setup_rows(info))
+    changed = overrides(info)
+    if changed is None:
+        override_text = "unknown (the scenario file could not be read again)"
+    elif not changed:
+        override_text = "none: the scenario file as written"
+    else:
+        override_text = "; ".join(f"{k} = {v}" for k, v in changed.items())
+    versions = ", ".join(f"{k} {v}" for k, v in info.get("versions", {}).items())
+    pictures = "\n".join(
+        f'<figure><img src="{esc(p.name)}" alt="{esc(p.stem)}"><figcaption><b>{esc(p.name)}</b>: '
+        f'{esc(CAPTIONS.get(p.stem, ""))}</figcaption></figure>' for p in images)
+    name = esc(info["scenario"].get("name") or Path(info["source"]).stem)
+    outcome = summary["outcome"]["value"]
+    why = summary.get("invalid_because", {}).get("value")
+    motion = summary.get("motion", {}).get("value")
+    outcome_line = f"<b>{esc(str(outcome))}</b>" + (f" — the motion: {esc(str(motion))}; invalid because {esc(why)}" if why else "")
     path.write_text(f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{name}</title>
-<style>body{{font-family:sans-serif;max-width:1000px;margin:auto}} td,th{{padding:2px 10px}}
-tr:nth-child(even){{background:#f3f3f3}} img{{max-width:100%}}</style></head>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:auto}} td,th{{padding:2px 10px;text-align:left}}
+tr:nth-child(even){{background:#f3f3f3}} img{{max-width:100%}} .outcome{{font-size:1.4em}}</style>
+<script>
+window.pageErrors = [];
+window.addEventListener("error", function (e) {{
+  var what = e.target && e.target !== window && e.target.src ? "failed to load " + e.target.src : (e.message || e.type);
+  window.pageErrors.push(String(what));
+}}, true);
+(function () {{
+  var original = console.error;
+  console.error = function () {{ window.pageErrors.push(Array.prototype.join.call(arguments, " ")); original.apply(console, arguments); }};
+}})();
+window.addEventListener("load", function () {{
+  var broken = [];
+  for (var img of document.images) {{ if (!img.complete || img.naturalWidth === 0) broken.push(img.getAttribute("src")); }}
+  var check = document.getElementById("page-check");
+  check.setAttribute("data-errors", String(window.pageErrors.length));
+  check.setAttribute("data-error-text", window.pageErrors.join(" | "));
+  check.setAttribute("data-images", String(document.images.length));
+  check.setAttribute("data-broken-images", broken.join(" "));
+  check.setAttribute("data-loaded", "1");
+}});
+</script></head>
 <body><h1>Sit-to-stand: {name}</h1>
-<p>{html.escape(info["scenario"].get("description", ""))}</p>
-<p>seed {info["seed"]}; {info["versions"].get("sts-cosim", "")}; machine: {html.escape(str(info["machine"]))}</p>
-<h2>Summary</h2><table><tr><th>metric</th><th>value</th><th>human reference</th><th></th></tr>
+<p class="outcome">Outcome: {outcome_line}</p>
+<h2>What was simulated</h2>
+<table>{setup}
+<tr><th>overrides</th><td>{esc(override_text)}</td></tr>
+<tr><th>scenario file</th><td>{esc(str(info["source"]))}: “{esc(info["scenario"].get("description", ""))}” (as written in the file)</td></tr>
+<tr><th>run</th><td>seed {info["seed"]}, step {info["scenario"].get("step_s")} s, {info["scenario"].get("duration_s")} s simulated;
+machine: {esc(str(info.get("machine", "")))}</td></tr>
+<tr><th>versions</th><td>{esc(versions)}</td></tr></table>
+<h2>Summary</h2>
+<p>Verdicts against the human ranges are given only for a completed rise (outcome <i>stood</i>).</p>
+<table><tr><th>metric</th><th>value</th><th>unit</th><th>human reference</th><th>verdict</th></tr>
 {"".join(rows)}</table>
+<h2>Physical validity</h2>
+<table><tr><th>check</th><th>worst</th><th>status</th><th>first (s)</th><th>invalidates</th><th>what</th></tr>
+{"".join(checks)}</table>
 <h2>Figures</h2>{pictures}
+<div id="page-check" hidden></div>
 </body></html>
 """)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -19,6 +20,8 @@ class Rise:
     time : (n,) s
     q, dq, tau : (n, 3) rad, rad/s, N.m
         Joints in the order ankle, knee, hip; ``tau`` is what the body received.
+    ddq : (n, 3) rad/s2 or None
+        The body's joint accelerations (from its equations of motion), when recorded.
     com, com_v, com_a : (n, 2) m, m/s, m/s2
     angular_momentum : (n,) kg.m2/s
         About the CoM.
@@ -45,11 +48,16 @@ class Rise:
     zmp_x: np.ndarray
     cop_valid: np.ndarray
     params: BodyParameters
+    ddq: np.ndarray | None = None
+    chair_normal: np.ndarray | None = None
+    chair_tangential: np.ndarray | None = None
 
     @classmethod
     def from_frame(cls, frame: pd.DataFrame, params: BodyParameters, body: str = "body") -> Rise:
         col = lambda name: frame[f"{body}.{name}"].to_numpy()  # noqa: E731
+        has = lambda *names: all(f"{body}.{n}" in frame for n in names)  # noqa: E731
         joints = ("ankle", "knee", "hip")
+        ddq_names = [f"ddq_{j}" for j in joints]
         return cls(
             time=frame["time"].to_numpy(),
             q=np.column_stack([col(f"q_{j}") for j in joints]),
@@ -67,6 +75,9 @@ class Rise:
             zmp_x=col("zmp_x"),
             cop_valid=col("cop_valid"),
             params=params,
+            ddq=np.column_stack([col(n) for n in ddq_names]) if has(*ddq_names) else None,
+            chair_normal=col("chair_normal_force") if has("chair_normal_force") else None,
+            chair_tangential=col("chair_tangential_force") if has("chair_tangential_force") else None,
         )
 
     @property
@@ -82,16 +93,31 @@ class Rise:
     def hat_rate(self) -> np.ndarray:
         return self.dq.sum(axis=1)
 
+    @cached_property
+    def angular_momentum_rate(self) -> np.ndarray:
+        """dH_G/dt (n,) kg.m2/s2: exact, from the body's q, q̇, q̈ through its own kinematics.
+
+        Without recorded accelerations, central differences of H_G (which smear any jump of
+        the rate over two samples).
+        """
+        if self.ddq is None:
+            return np.gradient(self.angular_momentum, self.time)
+        from components.body.kinematics import PlanarChain
+
+        chain = PlanarChain(self.params, floating_foot=False)
+        return np.array([chain.motion(q, dq, ddq).angular_momentum_com_rate
+                         for q, dq, ddq in zip(self.q, self.dq, self.ddq)])
+
     def inertial_minus_gravity(self) -> np.ndarray:
         """(n, 3) the paper's W_i − W_gr on the subject: force (N) and moment at O (N.m).
 
-        R = m (a_G − g); M^O = m OG × a_G + dH_G/dt − m OG × g, with dH_G/dt by central
-        differences of the recorded angular momentum.
+        R = m (a_G − g); M^O = m OG × a_G + dH_G/dt − m OG × g, with dH_G/dt from
+        :attr:`angular_momentum_rate`.
         """
         m, g = self.params.mass_kg, self.params.gravity_m_s2
         x, y = self.com[:, 0], self.com[:, 1]
         ax, ay = self.com_a[:, 0], self.com_a[:, 1]
-        h_dot = np.gradient(self.angular_momentum, self.time)
+        h_dot = self.angular_momentum_rate
         force_x = m * ax
         force_y = m * (ay + g)
         moment = m * (x * ay - y * ax) + h_dot + m * g * x

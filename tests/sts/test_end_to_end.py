@@ -101,6 +101,6 @@ def test_qp_controller_stands_the_subject_up_with_the_cop_in_the_foot(tmp_path):
     for joint in ("ankle", "knee", "hip"):
         limit = TORQUE_LIMIT_PER_KG[f"tau_max_{joint}"] * mass
         assert np.abs(frame[f"controller.tau_{joint}"].to_numpy()).max() <= limit * (1 + 1e-9)
-    for key in ("rise_time_s", "seat_off_fraction", "peak_vertical_force_bw"):
+    for key in ("rise_time_s", "seat_off_fraction", "peak_feet_vertical_force_bw"):
         low, high, _ = REFERENCES[key]
         assert low <= summary[key]["value"] <= high, key

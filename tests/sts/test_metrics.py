@@ -7,6 +7,7 @@ the contact wrenches from Newton–Euler, so every recorded column is consistent
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -91,10 +92,18 @@ def test_events_are_found_where_they_were_put(synthetic):
     assert sum(phases) == pytest.approx(rise_time, abs=2e-3)
 
 
-def test_eq1_residual_of_a_consistent_recording_is_rounding(synthetic):
-    rise, *_ = synthetic
-    summary = compute(rise)
-    assert summary["newton_euler_residual_bw"]["value"] < 1e-9
+def test_eq1_offline_check_passes_a_consistent_recording_and_fails_a_wrong_mass(synthetic):
+    """Plate (ground + chair) against the wrench from the angles alone, both zero-phase
+    filtered at 100 Hz: small for the right body, the mass error itself for a 5 % heavier model."""
+    from components.sts.balance import check
+
+    rise, params, _ = synthetic
+    right = check(rise, 0.01)
+    wrong = check(rise, 0.01, model=BodyParameters.from_subject(1.05 * params.mass_kg, params.height_m))
+    print(f"eq. (1) residual: {100 * right.force_residual_bw:.3f} % BW, {right.moment_residual_nm:.3f} N.m; "
+          f"5 % mass error: {100 * wrong.force_residual_bw:.2f} % BW")
+    assert right.force_residual_bw < 0.02
+    assert wrong.force_residual_bw > 0.04
 
 
 def test_peaks_are_those_of_the_trajectory(synthetic):
@@ -104,8 +113,9 @@ def test_peaks_are_those_of_the_trajectory(synthetic):
     assert summary["peak_knee_extensor_torque_nm_per_kg"]["value"] == pytest.approx(
         np.max(-rise.tau[:, 1]) / (2 * params.mass_kg))
     weight = params.mass_kg * params.gravity_m_s2
-    assert summary["peak_vertical_force_bw"]["value"] == pytest.approx(
+    assert summary["peak_plate_vertical_force_bw"]["value"] == pytest.approx(
         np.max(rise.ground[:, 1] + rise.chair[:, 1]) / weight)
+    assert summary["peak_feet_vertical_force_bw"]["value"] == pytest.approx(np.max(rise.ground[:, 1]) / weight)
     margin = summary["min_cop_margin_after_seat_off_m"]["value"]
     after = rise.time >= SEAT_OFF
     cop = rise.cop_x[after]
@@ -114,7 +124,13 @@ def test_peaks_are_those_of_the_trajectory(synthetic):
 
 def test_a_body_that_never_stands_is_not_called_standing(synthetic):
     rise, params, _ = synthetic
-    stuck = Rise(**{**rise.__dict__, "q": np.repeat(rise.q[:1], len(rise.time), axis=0)})
+    stuck = dataclasses.replace(rise, q=np.repeat(rise.q[:1], len(rise.time), axis=0))
     summary = compute(stuck)
     assert summary["stood_up"]["value"] is False
+    print(summary["invalid_because"]["value"])
+    assert summary["motion"]["value"] == "did_not_finish"  # off the seat, never upright
+    assert summary["outcome"]["value"] != "stood"
     assert summary["rise_time_s"]["value"] is None and summary["rise_time_s"]["in_range"] is None
+    # no verdict for a run that never rose, however its peaks compare with the ranges
+    for key in ("peak_feet_vertical_force_bw", "peak_knee_extensor_torque_nm_per_kg"):
+        assert summary[key]["in_range"] is None and summary[key]["not_rated"].startswith("outcome ")
