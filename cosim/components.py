@@ -66,8 +66,14 @@ class FmuComponent(Component):
     def __init__(self, path: str | Path, instance_name: str):
         from fmpy import read_model_description
 
+        from .fmu_archive import ArchiveError, check_fmu_archive
+
         self.path = Path(path)
         self.instance_name = instance_name
+        try:
+            check_fmu_archive(self.path)
+        except ArchiveError as exc:
+            raise ComponentError(f"{self.path}: unsafe FMU archive: {exc}") from None
         self.description = read_model_description(str(self.path), validate=False)
         if self.description.fmiVersion != "2.0":
             raise ComponentError(f"{self.path}: FMI {self.description.fmiVersion} is not supported (FMI 2.0 CS only)")
@@ -276,6 +282,38 @@ def available(group: str) -> list[str]:
     return sorted({ep.name for ep in entry_points(group=group)})
 
 
+def sources_sha256(roots, digest=None) -> str:
+    """Hex SHA-256 over every ``.py``, ``.c`` and ``.h`` file below ``roots`` (names and bytes).
+
+    ``roots`` are folders or single files; the walk is sorted so the hash is the same on every
+    machine that has the same sources.
+    """
+    digest = digest or hashlib.sha256()
+    for root in sorted(Path(r) for r in roots):
+        files = [root] if root.is_file() else sorted(root.rglob("*"))
+        for path in files:
+            if path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root.parent if root.is_file() else root)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _package_roots(module_name: str) -> set[Path]:
+    """The folders of ``module_name``'s top-level package (or its file, for a lone module)."""
+    top = importlib.import_module(module_name.split(".")[0])
+    return {Path(p) for p in getattr(top, "__path__", None) or [top.__file__]}
+
+
+def native_fingerprint(cls: type) -> str:
+    """Fingerprint of a native component class: the sources of its whole top-level package.
+
+    A native component's result depends on every module its class uses (the body's plant, its
+    Exudyn model, the tables), not only on the file defining the class, so the hash covers the
+    package the class lives in.
+    """
+    return "native:" + sources_sha256(_package_roots(cls.__module__))
+
+
 def _source_fingerprint(module_name: str) -> str:
     """Hash of every source file of ``module_name``'s top-level package and of the builder.
 
@@ -288,17 +326,10 @@ def _source_fingerprint(module_name: str) -> str:
     from . import fmus
     from .fmus.builder import _compiler_version
 
-    top = importlib.import_module(module_name.split(".")[0])
-    roots = {Path(fmus.__file__).parent}
-    roots.update(Path(p) for p in getattr(top, "__path__", [Path(top.__file__).parent]))
+    roots = {Path(fmus.__file__).parent} | _package_roots(module_name)
     digest = hashlib.sha256(" ".join((casadi.__version__, np.__version__, scipy.__version__,
                                       _compiler_version())).encode())
-    for root in sorted(roots):
-        for path in sorted(root.rglob("*")):
-            if path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
-                digest.update(str(path.relative_to(root)).encode())
-                digest.update(path.read_bytes())
-    return digest.hexdigest()
+    return sources_sha256(roots, digest)
 
 
 def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Path | None = None) -> Path:
@@ -333,11 +364,16 @@ def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Pa
 
 
 def native_class(reference: str) -> type[Component]:
-    """The class named by an entry point of ``cosim.native`` or by ``module:Class``."""
-    ep = _entry_point("cosim.native", reference)
-    if ep is not None:
-        return ep.load()
-    if ":" not in reference:
-        raise KeyError(reference)
-    module, _, attribute = reference.partition(":")
-    return getattr(importlib.import_module(module), attribute)
+    """The class named by an entry point of ``cosim.native`` or by ``module:Class``.
+
+    Raises TypeError when it is not a subclass of :class:`~cosim.component.Component`
+    (checked before anything instantiates it), and what :func:`cosim.trust.load_reference`
+    raises when it does not load.
+    """
+    from .trust import load_reference
+
+    cls = load_reference("cosim.native", reference)
+    if not (isinstance(cls, type) and issubclass(cls, Component)):
+        raise TypeError(f"'{reference}' is a {type(cls).__name__}, not a component class "
+                        "(a subclass of cosim.component.Component)")
+    return cls

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from components.body.anthropometrics import BodyParameters
-from components.body.plant import resolve_parameters
+from components.body.plant import resolve_body
 
 from . import balance, figures, validity
 from .metrics import compute
@@ -57,14 +57,17 @@ def _component(info: dict, name: str) -> dict:
 
 def body_settings(info: dict) -> dict:
     """The body's parameters as the body resolved them (its defaults where the scenario is silent)."""
-    return resolve_parameters(_component(info, "body").get("parameters", {}))
+    return _resolved_body(info)[1]
 
 
 def body_parameters(info: dict) -> BodyParameters:
-    """The body the scenario simulated (mass, height, table from the ``body`` component)."""
-    settings = body_settings(info)
-    table = _component(info, "body").get("options", {}).get("table", "de_leva")
-    return BodyParameters.from_subject(settings["mass_kg"], settings["height_m"], table)
+    """The body the scenario simulated: the ``body`` component's parameters as the body resolves them."""
+    return _resolved_body(info)[0]
+
+
+def _resolved_body(info: dict) -> tuple[BodyParameters, dict]:
+    body = _component(info, "body")
+    return resolve_body(body.get("parameters") or {}, (body.get("options") or {}).get("table", "de_leva"))
 
 
 def torque_limits(info: dict) -> tuple[float, float, float] | None:
