@@ -209,15 +209,16 @@ def cmd_analyze(args) -> int:
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
     written: dict = {}
+    compared: list[str] = []
 
     def fill(folder: Path) -> None:
         written.update(write_analysis(analysis, folder, args.format))
         if args.compare:
-            from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+            from components.body.analysis.compare import write_comparison
 
-            traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
-            traces += [trace_from_table(table) for table in args.compare]
-            written["compare"] = compare_figure(traces, folder / "compare.png")
+            files, lines = write_comparison(analysis, args.compare, folder, None if args.rise is None else args.rise - 1)
+            written.update(files)
+            compared.extend(lines)
 
     write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
@@ -226,7 +227,9 @@ def cmd_analyze(args) -> int:
     for k, rise in enumerate(analysis.rises, start=1):
         console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
                       f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
-                      + ("" if rise.complete else " (cut by the recording's edge)"))
+                      + ("" if rise.complete else " (cut by the recording's edge: left out of the statistics)"))
+    for line in compared:
+        console.print(f"  compared: {line}")
     console.print(f"results: {out}")
     for name in sorted(written):
         console.print(f"  {written[name].name}")

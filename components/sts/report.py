@@ -87,7 +87,8 @@ def torque_limits(info: dict) -> tuple[float, float, float] | None:
 
 
 def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]:
-    rise = Rise.from_frame(frame, body_parameters(info))
+    foot_model = (_component(info, "body").get("options") or {}).get("foot_model", "welded")
+    rise = Rise.from_frame(frame, body_parameters(info), foot_model=foot_model)
     plate = _outputs(frame, "plate", PLATE_SIGNALS)
     inputs = _outputs(frame, "plate", PLATE_INPUTS)
     plate_input = None if inputs is None else np.column_stack(
@@ -95,8 +96,7 @@ def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]
     period = info.get("components", {}).get("plate", {}).get("period_s")
     if period is None:
         period = _component(info, "plate").get("period_s")
-    setting = validity.Setting.from_parameters(body_settings(info), _component(info, "body").get("options", {}).get(
-        "foot_model", "welded"), torque_limits(info))
+    setting = validity.Setting.from_parameters(body_settings(info), foot_model, torque_limits(info))
     # Without a plate, eq. (1) is checked on the body's contact wrench at the record's rate.
     check = balance.check(rise, period if plate is not None and period else float(np.median(np.diff(rise.time))),
                           plate_input)

@@ -22,6 +22,10 @@ class Rise:
         Joints in the order ankle, knee, hip; ``tau`` is what the body received.
     ddq : (n, 3) rad/s2 or None
         The body's joint accelerations (from its equations of motion), when recorded.
+    welded_feet : bool
+        The feet are fixed to the ground (else they may tip and slide: ``contact``).
+    foot_x : (n,) m or None
+        How far the foot has slid from its start (0 with welded feet), when recorded.
     com, com_v, com_a : (n, 2) m, m/s, m/s2
     angular_momentum : (n,) kg.m2/s
         About the CoM.
@@ -49,11 +53,14 @@ class Rise:
     cop_valid: np.ndarray
     params: BodyParameters
     ddq: np.ndarray | None = None
+    welded_feet: bool = True
+    foot_x: np.ndarray | None = None
     chair_normal: np.ndarray | None = None
     chair_tangential: np.ndarray | None = None
 
     @classmethod
-    def from_frame(cls, frame: pd.DataFrame, params: BodyParameters, body: str = "body") -> Rise:
+    def from_frame(cls, frame: pd.DataFrame, params: BodyParameters, body: str = "body",
+                   foot_model: str = "welded") -> Rise:
         col = lambda name: frame[f"{body}.{name}"].to_numpy()  # noqa: E731
         has = lambda *names: all(f"{body}.{n}" in frame for n in names)  # noqa: E731
         joints = ("ankle", "knee", "hip")
@@ -76,6 +83,8 @@ class Rise:
             cop_valid=col("cop_valid"),
             params=params,
             ddq=np.column_stack([col(n) for n in ddq_names]) if has(*ddq_names) else None,
+            welded_feet=foot_model == "welded",
+            foot_x=col("foot_x") if has("foot_x") else None,
             chair_normal=col("chair_normal_force") if has("chair_normal_force") else None,
             chair_tangential=col("chair_tangential_force") if has("chair_tangential_force") else None,
         )
@@ -97,10 +106,11 @@ class Rise:
     def angular_momentum_rate(self) -> np.ndarray:
         """dH_G/dt (n,) kg.m2/s2: exact, from the body's q, q̇, q̈ through its own kinematics.
 
-        Without recorded accelerations, central differences of H_G (which smear any jump of
-        the rate over two samples).
+        Without recorded accelerations, or with feet that move (``contact``: the chain's base
+        is then not at rest), central differences of H_G (which smear any jump of the rate over
+        two samples).
         """
-        if self.ddq is None:
+        if self.ddq is None or not self.welded_feet:
             return np.gradient(self.angular_momentum, self.time)
         from components.body.kinematics import PlanarChain
 

@@ -114,7 +114,8 @@ def cop_outside_foot(rise: Rise, setting: Setting) -> Finding | None:
     fy = rise.ground[:, 1]
     loaded = fy > MIN_LOAD_BW * rise.weight_n
     cop = np.divide(rise.ground[:, 2], fy, out=np.zeros_like(fy), where=loaded)
-    outside = np.where(loaded, np.maximum(rise.params.heel_x_m - cop, cop - rise.params.toe_x_m), -np.inf)
+    slid = 0.0 if rise.foot_x is None else rise.foot_x
+    outside = np.where(loaded, np.maximum(rise.params.heel_x_m + slid - cop, cop - rise.params.toe_x_m - slid), -np.inf)
     worst = float(outside.max()) if loaded.any() else float("nan")
     bad = outside > COP_TOLERANCE_M
     return Finding("cop_outside_foot", worst, "m", bool(bad.any()), True, _first(rise.time, bad),

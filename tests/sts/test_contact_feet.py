@@ -23,7 +23,7 @@ def test_the_subject_stands_on_contact_feet(rise):
     summary = rise.summary
     assert summary["stood_up"]["value"] is True
     assert 1.2 <= summary["rise_time_s"]["value"] <= 3.0
-    assert 1.0 <= summary["peak_vertical_force_bw"]["value"] <= 1.6
+    assert 1.0 <= summary["peak_feet_vertical_force_bw"]["value"] <= 1.6
     assert summary.get("qp_failures", {"value": 0})["value"] == 0
     frame = rise.frame
     assert np.isfinite(frame.filter(like="controller.tau_").to_numpy()).all()

@@ -5,10 +5,13 @@ centre height, filtered: a **rise** crosses half-way between the seated level (5
 and the standing level (95th percentile) upwards, a **sit** downwards. Around each crossing,
 with ``v`` the hip's vertical velocity and ``THRESHOLD`` = 10 % of its peak in that movement:
 
-- **seat-off** (kinematic): the last frame before the peak where ``v`` is below the
-  threshold, i.e. when the hip starts rising off the seat; when a chair force is recorded it
-  replaces this: first frame after onset where the chair's vertical force is below
-  ``CHAIR_RELEASE_FRACTION`` of body weight;
+- **seat-off**: when a chair force is recorded, the first frame after onset where the chair's
+  vertical force is below ``CHAIR_RELEASE_FRACTION`` of body weight; otherwise, when the
+  motion's ZMP is given (the CoP of its inertial − gravity wrench, which the feet alone must
+  carry once the seat is unloaded), the first frame after onset from which the ZMP stays
+  between heel and toe for ``ZMP_HOLD_S`` (dynamic: the hip may start rising while the seat
+  still carries load); else, or when the ZMP never settles in the foot, the kinematic one:
+  the last frame before the peak where ``v`` is below the threshold;
 - **standing**: the first frame after the peak where ``v`` is back below the threshold;
 - **movement onset**: going back from the fastest forward rotation of the HAT before
   seat-off, the first frame where its angular speed falls below ``max(5°/s, 10 %`` of that
@@ -31,6 +34,8 @@ THRESHOLD_FRACTION = 0.10
 MIN_TRUNK_SPEED_RAD_S = math.radians(5.0)
 MIN_RISE_M = 0.10
 CHAIR_RELEASE_FRACTION = 0.02
+#: The ZMP must stay in the foot this long to count as the seat's release, s.
+ZMP_HOLD_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -88,7 +93,9 @@ def _walk(values: np.ndarray, start: int, step: int, stop: int, below: float) ->
 
 
 def detect_movements(time_s: np.ndarray, hip_height_m: np.ndarray, hat_angle_rad: np.ndarray,
-                     chair_force_y_n: np.ndarray | None = None, weight_n: float | None = None) -> tuple[list[Rise], list[Sit]]:
+                     chair_force_y_n: np.ndarray | None = None, weight_n: float | None = None,
+                     zmp_x_m: np.ndarray | None = None,
+                     base_of_support_m: tuple[float, float] | None = None) -> tuple[list[Rise], list[Sit]]:
     """Rises and sits of a recording (definitions in the module docstring).
 
     Parameters
@@ -102,6 +109,9 @@ def detect_movements(time_s: np.ndarray, hip_height_m: np.ndarray, hat_angle_rad
         Vertical force of the chair on the subject, when recorded.
     weight_n : float, optional
         Body weight, N; needed with ``chair_force_y_n``.
+    zmp_x_m : (n,) m, optional
+        ZMP of the motion's inertial − gravity wrench (NaN where undefined), for the dynamic
+        seat-off; with ``base_of_support_m`` (heel x, toe x).
 
     Returns
     -------
@@ -143,6 +153,14 @@ def detect_movements(time_s: np.ndarray, hip_height_m: np.ndarray, hat_angle_rad
         trunk_threshold = max(MIN_TRUNK_SPEED_RAD_S, THRESHOLD_FRACTION * abs(trunk_rate[flexing]))
         onset = _walk(-trunk_rate, flexing, -1, start - 1, trunk_threshold)
         source = "kinematics"
+        if zmp_x_m is not None and base_of_support_m is not None:
+            heel, toe = base_of_support_m
+            zmp = np.asarray(zmp_x_m, float)[onset:peak + 1]
+            inside = (zmp >= heel) & (zmp <= toe)
+            hold = max(1, int(round(ZMP_HOLD_S / float(np.median(np.diff(time_s))))))
+            entered = [k for k in range(len(inside) - hold + 1) if inside[k:k + hold].all()]
+            if entered:
+                seat_off, source = onset + entered[0], "zmp"
         if chair_force_y_n is not None and weight_n is not None:
             released = np.nonzero(np.asarray(chair_force_y_n)[onset:standing + 1] < CHAIR_RELEASE_FRACTION * weight_n)[0]
             if released.size:

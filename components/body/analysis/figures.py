@@ -55,7 +55,9 @@ def fig4_wrench(analysis: Analysis, path: Path) -> Path:
         finish_axis(ax, labels[i], legend=False)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Fig. 4 — wrench on the subject: plate vs. computed from the reconstructed motion")
+    fig.suptitle("Fig. 4 — wrench on the subject: plate vs. computed from the reconstructed motion"
+                 if analysis.plate is not None else
+                 "Fig. 4 — wrench on the subject computed from the reconstructed motion (no plate recorded)")
     return save(fig, path, dpi=120)
 
 
@@ -88,7 +90,8 @@ def zmp(analysis: Analysis, path: Path) -> Path:
     ax.set_ylabel("x (m)")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, ncol=2)
-    ax.set_title("ZMP from the inertial − gravity wrench, after seat-off")
+    ax.set_title("ZMP from the inertial − gravity wrench, from each seat-off to the next seat contact "
+                 "(x from the ankle on the floor, forward)")
     return save(fig, path, dpi=120)
 
 

@@ -19,7 +19,7 @@ from components.body.symbolic import SymbolicBody
 from components.forceplate.offline import zero_phase_lowpass
 from cosim.errors import ScenarioError
 
-from .dynamics import MotionQuantities, motion_quantities, zero_moment_point
+from .dynamics import ZMP_MIN_FORCE_FRACTION, MotionQuantities, motion_quantities, zero_moment_point
 from .events import Rise, Sit, detect_movements, off_seat_mask
 from .forces import ForceData, read_forces
 from .landmarks import DEFAULT_MAX_GAP_FRAMES, MarkerMap, choose_marker_map, landmark_trajectories
@@ -187,8 +187,13 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
 
     weight = params.mass_kg * params.gravity_m_s2
     hip_height = zero_phase_lowpass(measured["hip"][:, 1], markers.rate_hz, options.cutoff_hz, options.filter_order)
+    # The ZMP of the whole motion's wrench, for the dynamic seat-off (the feet alone carry it
+    # once the seat is unloaded).
+    loaded = motion.wrench[:, 1] > ZMP_MIN_FORCE_FRACTION * weight
+    zmp_all = np.where(loaded, motion.wrench[:, 2] / np.where(loaded, motion.wrench[:, 1], 1.0), np.nan)
     rises, sits = detect_movements(markers.time_s, hip_height, motion.hat_angle,
-                                   None if plate is None else plate.chair_force_y_n, weight)
+                                   None if plate is None else plate.chair_force_y_n, weight,
+                                   zmp_all, (params.heel_x_m, params.toe_x_m))
     off_seat = off_seat_mask(markers.time_s, rises, sits)
     zmp_x, zmp_valid = zero_moment_point(motion.wrench, off_seat, weight)
     return Analysis(markers, chosen, frame, measured, lengths, params, reconstruction, motion, rises, sits,

@@ -43,16 +43,18 @@ def rise_metrics(analysis: Analysis) -> list[dict]:
         window = (t >= rise.onset_s) & (t <= rise.standing_s)
         momentum = motion.angular_momentum_com[window]
         at_seat_off = int(np.argmin(np.abs(t - rise.seat_off_s)))
+        # A rise cut by the record's edge has no onset or standing event: no durations.
+        timed = (lambda v: v) if rise.complete else (lambda v: None)  # noqa: E731
         out.append({
-            "movement_onset_s": _value(rise.onset_s, "s"),
+            "movement_onset_s": _value(timed(rise.onset_s), "s"),
             "seat_off_s": _value(rise.seat_off_s, "s"),
             "seat_off_source": rise.seat_off_source,
             "complete": rise.complete,
-            "standing_s": _value(rise.standing_s, "s"),
-            "rise_time_s": _value(rise.duration_s, "s"),
-            "phase_flexion_momentum_s": _value(rise.flexion_momentum_s, "s"),
-            "phase_extension_s": _value(rise.extension_s, "s"),
-            "seat_off_fraction": _value(rise.seat_off_fraction),
+            "standing_s": _value(rise.standing_s if rise.standing_s < t[-1] else None, "s"),
+            "rise_time_s": _value(timed(rise.duration_s), "s"),
+            "phase_flexion_momentum_s": _value(timed(rise.flexion_momentum_s), "s"),
+            "phase_extension_s": _value(timed(rise.extension_s), "s"),
+            "seat_off_fraction": _value(timed(rise.seat_off_fraction)),
             "peak_hip_vertical_velocity_m_s": _value(rise.peak_hip_velocity_m_s, "m/s"),
             "peak_vertical_force_bw": _value(motion.wrench[window, 1].max() / analysis.weight_n, "BW"),
             "angular_momentum_at_seat_off": _value(motion.angular_momentum_com[at_seat_off], "kg.m2/s"),
@@ -61,6 +63,19 @@ def rise_metrics(analysis: Analysis) -> list[dict]:
             "peak_trunk_flexion_deg": _value(math.degrees(-motion.hat_angle[window].min()), "deg"),
         })
     return out
+
+
+def rise_statistics(rises: list[dict]) -> dict:
+    """Mean, SD and count of each number over the complete rises only (cut ones are dropped)."""
+    complete = [r for r in rises if r["complete"]]
+    stats = {"rises_complete": len(complete), "rises_cut_by_the_record": len(rises) - len(complete)}
+    names = [k for k, v in (complete[0].items() if complete else ()) if isinstance(v, dict) and "value" in v]
+    for name in names:
+        values = [r[name]["value"] for r in complete if r[name]["value"] is not None]
+        if values:
+            stats[name] = {"mean": float(np.mean(values)), "sd": float(np.std(values, ddof=1)) if len(values) > 1 else None,
+                           "n": len(values), "unit": complete[0][name]["unit"]}
+    return stats
 
 
 #: Largest plate delay looked for, s.
@@ -139,6 +154,7 @@ def summarize(analysis: Analysis) -> dict:
         "filter": {"type": "Butterworth, zero phase", "order": a.options.filter_order,
                    "cutoff_hz": a.options.cutoff_hz},
         "rises": rise_metrics(a),
+        "rise_statistics": rise_statistics(rise_metrics(a)),
         "sits": [{"start_s": s.start_s, "seat_contact_s": s.seat_contact_s} for s in a.sits],
         "quiet_windows": quiet,
         "mean_vertical_force_bw": _value(a.motion.wrench[:, 1].mean() / weight, "BW"),
