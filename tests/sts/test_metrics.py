@@ -134,3 +134,66 @@ def test_a_body_that_never_stands_is_not_called_standing(synthetic):
     # no verdict for a run that never rose, however its peaks compare with the ranges
     for key in ("peak_feet_vertical_force_bw", "peak_knee_extensor_torque_nm_per_kg"):
         assert summary[key]["in_range"] is None and summary[key]["not_rated"].startswith("outcome ")
+
+
+@pytest.fixture(scope="module")
+def valid(synthetic):
+    """The synthetic rise with the feet's CoP put 5 cm ahead of the ankle: every check passes."""
+    rise, params, _ = synthetic
+    ground = rise.ground.copy()
+    ground[:, 2] = 0.05 * ground[:, 1]
+    return dataclasses.replace(rise, ground=ground)
+
+
+def test_a_valid_rise_passes_every_check_and_is_stood(valid):
+    summary = compute(valid)
+    assert summary["outcome"]["value"] == "stood" and summary["physically_valid"]["value"] is True
+    assert not any(v.get("violated") for k, v in summary.items() if k.startswith("check_"))
+
+
+@pytest.mark.parametrize("change, check", [
+    ("pull", "feet_pull_floor"), ("slide", "feet_friction"), ("tip", "cop_outside_foot"), ("knee", "joint_range"),
+])
+def test_each_violation_makes_the_run_invalid_and_says_when(valid, change, check):
+    ground, q = valid.ground.copy(), valid.q.copy()
+    k = 2500
+    if change == "pull":
+        ground[k, 1] = -10.0
+    elif change == "slide":
+        ground[k, 0] = 0.81 * ground[k, 1]  # Coulomb coefficient 0.8
+    elif change == "tip":
+        ground[k, 2] = (valid.params.toe_x_m + 0.01) * ground[k, 1]
+    else:
+        q[k, 1] = math.radians(151.0)
+    summary = compute(dataclasses.replace(valid, ground=ground, q=q))
+    assert summary["outcome"]["value"] == "invalid"
+    assert summary["motion"]["value"] == "stood"
+    assert summary[f"check_{check}"]["violated"] is True
+    assert summary[f"check_{check}"]["first_s"] == pytest.approx(valid.time[k])
+    assert summary["invalid_because"]["value"].startswith(f"{check} from {valid.time[k]:.3f} s")
+    assert summary["rise_time_s"]["in_range"] is None
+
+
+def test_time_at_the_torque_limit_is_reported_without_invalidating(valid):
+    from components.sts.validity import Setting
+
+    limits = tuple(0.9 * np.abs(valid.tau).max(axis=0))
+    summary = compute(valid, setting=Setting(torque_limits=limits))
+    entry = summary["check_torque_at_limit_s"]
+    assert entry["violated"] is True and entry["invalidates"] is False and entry["value"] > 0
+    assert summary["outcome"]["value"] == "stood"
+
+
+def test_sitting_back_and_falling_are_outcomes(valid):
+    chair = valid.chair_contact.copy()
+    chair[-600:] = 1.0
+    assert compute(dataclasses.replace(valid, chair_contact=chair))["motion"]["value"] == "sat_back"
+    com = valid.com.copy()
+    com[-10:, 1] = 0.3
+    assert compute(dataclasses.replace(valid, com=com))["motion"]["value"] == "fell"
+    short = slice(0, int(np.searchsorted(valid.time, SEAT_OFF + 0.5)))
+    cut = dataclasses.replace(valid, **{f.name: getattr(valid, f.name)[short] for f in dataclasses.fields(valid)
+                                        if isinstance(getattr(valid, f.name), np.ndarray)})
+    summary = compute(cut)
+    assert summary["motion"]["value"] == "did_not_finish"
+    assert summary["peak_knee_extensor_torque_nm_per_kg"]["not_rated"] == "outcome did_not_finish"
