@@ -14,6 +14,7 @@ import numpy as np
 
 from components.body.anthropometrics import BodyParameters
 from components.body.plant import resolve_body
+from cosim.page import CHECK_ELEMENT, LOAD_CHECK, STYLE
 
 from . import balance, figures, validity
 from .metrics import compute
@@ -229,29 +230,8 @@ def write_html(path: Path, info: dict, summary: dict, images: list[Path]) -> Non
     outcome_line = f"<b>{esc(str(outcome))}</b>" + (f" — the motion: {esc(str(motion))}; invalid because {esc(why)}" if why else "")
     path.write_text(f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{name}</title>
-<style>body{{font-family:sans-serif;max-width:1000px;margin:auto}} td,th{{padding:2px 10px;text-align:left}}
-tr:nth-child(even){{background:#f3f3f3}} img{{max-width:100%}} .outcome{{font-size:1.4em}}</style>
-<script>
-window.pageErrors = [];
-window.addEventListener("error", function (e) {{
-  var what = e.target && e.target !== window && e.target.src ? "failed to load " + e.target.src : (e.message || e.type);
-  window.pageErrors.push(String(what));
-}}, true);
-(function () {{
-  var original = console.error;
-  console.error = function () {{ window.pageErrors.push(Array.prototype.join.call(arguments, " ")); original.apply(console, arguments); }};
-}})();
-window.addEventListener("load", function () {{
-  var broken = [];
-  for (var img of document.images) {{ if (!img.complete || img.naturalWidth === 0) broken.push(img.getAttribute("src")); }}
-  var check = document.getElementById("page-check");
-  check.setAttribute("data-errors", String(window.pageErrors.length));
-  check.setAttribute("data-error-text", window.pageErrors.join(" | "));
-  check.setAttribute("data-images", String(document.images.length));
-  check.setAttribute("data-broken-images", broken.join(" "));
-  check.setAttribute("data-loaded", "1");
-}});
-</script></head>
+{STYLE}
+{LOAD_CHECK}</head>
 <body><h1>Sit-to-stand: {name}</h1>
 <p class="outcome">Outcome: {outcome_line}</p>
 <h2>What was simulated</h2>
@@ -269,6 +249,6 @@ machine: {esc(str(info.get("machine", "")))}</td></tr>
 <table><tr><th>check</th><th>worst</th><th>status</th><th>first (s)</th><th>invalidates</th><th>what</th></tr>
 {"".join(checks)}</table>
 <h2>Figures</h2>{pictures}
-<div id="page-check" hidden></div>
+{CHECK_ELEMENT}
 </body></html>
 """)

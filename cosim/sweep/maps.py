@@ -168,4 +168,7 @@ def draw_maps(folder: str | Path) -> list[Path]:
         fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
         files.append(path)
+    from .page import write_page
+
+    files.append(write_page(folder, files, spec, table))
     return files

@@ -113,3 +113,46 @@ def test_report_screenshot_is_not_blank(report, tmp_path):
     print(f"screenshot {pixels.shape}, pixel std {grey.std():.3f}, non-white {np.mean(grey < 0.95):.3f}")
     assert grey.std() > 0.05
     assert 0.02 < np.mean(grey < 0.95) < 0.9
+
+
+@pytest.fixture(scope="module")
+def sweep_page(tmp_path_factory):
+    """The latency x sampling sweep cut to one period, two latencies and both controllers."""
+    import yaml
+
+    from cosim.sweep import run_sweep
+    from cosim.sweep.maps import draw_maps
+
+    exe = browser()
+    folder = tmp_path_factory.mktemp("sweep")
+    spec = yaml.safe_load((SCENARIOS / "sweep_latency_sampling.yaml").read_text())
+    spec["base"] = str(SCENARIOS / spec["base"])
+    spec["axes"]["period_s"]["values"] = [0.005]
+    spec["axes"]["latency_s"]["values"] = [0.0, 0.05]
+    sweep_file = folder / "tiny.yaml"
+    sweep_file.write_text(yaml.safe_dump(spec))
+    run_sweep(sweep_file, folder / "store", executor="serial")
+    files = draw_maps(folder / "store")
+    return exe, folder / "store" / "report.html", files
+
+
+def test_sweep_page_loads_with_its_maps_table_and_disagreements(sweep_page):
+    import pandas as pd
+
+    exe, page, files = sweep_page
+    assert page in files
+    dumped = subprocess.run([exe, *FLAGS, "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
+    parsed = _Page()
+    parsed.feed(dumped.stdout)
+    check = parsed.check
+    assert check.get("data-loaded") == "1" and check["data-errors"] == "0", check.get("data-error-text")
+    assert check["data-broken-images"] == ""
+    maps = [f for f in files if f.suffix == ".png"]
+    assert int(check["data-images"]) == len(maps) > 0
+    text = " ".join(" ".join(parsed.text).split())
+    table = pd.read_parquet(page.parent / "table.parquet")
+    wins = int(table["success"].fillna(False).astype(bool).sum())
+    assert f"4 runs planned" in text and f"success (outcome == \"stood\"): {wins} of 4" in text
+    assert "Disagreement with the prediction" in text and "Every run" in text
+    for outcome in table["outcome"].dropna():
+        assert outcome in text
