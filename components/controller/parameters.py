@@ -50,7 +50,7 @@ class Parameter:
 QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("variant", "", VARIANT_DEFAULT,
               "0: default law (with the additions needed to rise), 1: paper-faithful law", 0.0, False, 1.0),
-    Parameter("momentum_amplitude", "", 0.015,
+    Parameter("momentum_amplitude", "", 0.025,
               "sigmoid amplitude of the desired rate of angular momentum at the CoM, in body weight x height", 0.0),
     Parameter("momentum_onset_s", "s", 0.2, "start of the sigmoid (time since the first sample)", 0.0),
     Parameter("momentum_duration_s", "s", 0.4, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
@@ -98,6 +98,12 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("contact_gap_m", "m", 0.005,
               "paper law: the seat constraint applies while the seat point is within this of its start height", 0.0),
     Parameter("max_joint_acceleration", "rad/s2", 100.0, "bound on every planned joint acceleration", 0.0, True),
+    Parameter("seat_release_capture_fraction", "", 1.0,
+              "default law: the seat-release condition holds the CoM moved ahead by this fraction of the way "
+              "to the extrapolated CoM (0: the CoM itself, static; 1: the extrapolated CoM, dynamic)", 0.0, False, 1.0),
+    Parameter("timing_reference_height_m", "m", 1.93,
+              "momentum_onset_s, momentum_duration_s and head_rise_duration_s are for a subject of this height; "
+              "the law scales them by sqrt(model height / this)", 0.0, True),
 )
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}

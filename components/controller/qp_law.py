@@ -142,6 +142,13 @@ class QpLaw:
         self._z = ca.SX.sym("z", N_VARIABLES)
         self._build()
 
+    def _timed(self, p, name):
+        """Duration parameter ``name`` for this model: given for a subject of height
+        ``timing_reference_height_m`` and scaled by the time scale of a pendulum of the
+        subject's size, ``sqrt(height / reference)`` (the body falls and rises on that scale).
+        """
+        return _param(p, name) * ca.sqrt(self.body.params.height_m / _param(p, "timing_reference_height_m"))
+
     # ------------------------------------------------------------------ model terms
 
     def _terms(self):
@@ -167,7 +174,7 @@ class QpLaw:
         time = self._time
 
         amplitude = _param(p, "momentum_amplitude") * t["weight"] * height
-        lam_dot_profile = -amplitude * sigmoid(time, _param(p, "momentum_onset_s"), _param(p, "momentum_duration_s"))
+        lam_dot_profile = -amplitude * sigmoid(time, self._timed(p, "momentum_onset_s"), self._timed(p, "momentum_duration_s"))
         momentum = b.angular_momentum.value(q, dq)
         lam_dot_damped = -_param(p, "momentum_damping_per_s") * momentum
         # Paper: the sigmoid is the desired rate itself. Default: the same sigmoid drives a
@@ -188,7 +195,7 @@ class QpLaw:
         kp, kd = _param(p, "head_kp_per_s2"), _param(p, "head_kd_per_s")
         target = _param(p, "head_target_height_m")
         head_acc_paper = kp * (target - head_y) - kd * head_vy
-        ref_y, ref_v, ref_a = minimum_jerk(time - self._t_off, self._head_off, target, _param(p, "head_rise_duration_s"),
+        ref_y, ref_v, ref_a = minimum_jerk(time - self._t_off, self._head_off, target, self._timed(p, "head_rise_duration_s"),
                                             self._head_v_off)
         head_acc_rise = ref_a + kp * (ref_y - head_y) + kd * (ref_v - head_vy)
         # While seated the seat constraint leaves one degree of freedom, owned by task 1.
@@ -203,7 +210,7 @@ class QpLaw:
         # minimum-jerk path from the seat-off posture so that the large initial error does
         # not become a large initial acceleration.
         q_ref, dq_ref, ddq_ref = minimum_jerk(time - self._t_off, self._q_off, ca.DM.zeros(3),
-                                            _param(p, "head_rise_duration_s"), self._dq_off)
+                                            self._timed(p, "head_rise_duration_s"), self._dq_off)
         q_ref = ca.if_else(standing, q_ref, ca.DM.zeros(3))
         dq_ref = ca.if_else(standing, dq_ref, ca.DM.zeros(3))
         ddq_ref = ca.if_else(standing, ddq_ref, ca.DM.zeros(3))
@@ -273,7 +280,7 @@ class QpLaw:
                 - k["w3"] * h["n"].T @ M @ h["n"] @ k["posture"])
         # The minimum-seat-force term grows with the sigmoid: at rest the internal force is
         # the one of least joint effort (relaxed sitting), then the load moves to the feet.
-        onset = sigmoid(self._time, _param(p, "momentum_onset_s"), _param(p, "momentum_duration_s"))
+        onset = sigmoid(self._time, self._timed(p, "momentum_onset_s"), self._timed(p, "momentum_duration_s"))
         seat_linear = ca.if_else(default, _param(p, "seat_force_weight") * t["weight"] * onset, 0.0)
         H = ca.diagcat(hess, SEAT_REGULARISATION * ca.SX.eye(2), ca.diag(ca.DM(SLACK_QUADRATIC)))
         g = ca.vertcat(grad, seat_linear, seat_linear, ca.DM(SLACK_LINEAR))
@@ -329,7 +336,8 @@ class QpLaw:
         # the heel and the CoP must follow it out of the foot.
         release_x = params.heel_x_m + cop_margin + _param(p, "seat_release_com_offset_m")
         lever = ca.fmax(release_x - seat_pos[0], 1e-3)
-        support = ca.fmin(ca.fmax((release_x - com_pos[0]) / lever, 0.0), 1.0)
+        held_x = com_pos[0] + _param(p, "seat_release_capture_fraction") * (xi - com_pos[0])
+        support = ca.fmin(ca.fmax((release_x - held_x) / lever, 0.0), 1.0)
         seat_floor = ca.if_else(seat_hold, support, 0.0)
 
         tau_max = ca.vertcat(_param(p, "tau_max_ankle"), _param(p, "tau_max_knee"), _param(p, "tau_max_hip"))

@@ -9,7 +9,7 @@ import scipy.linalg
 
 from components.controller.pd_controller import (
     PD_PARAMETERS, PLAN_NAMES, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step, pd_controller_spec,
-    plan_rise, planned_motion)
+    plan_rise, planned_motion, planned_start)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from cosim.component import ComponentError
 from cosim.components import FmuComponent
@@ -64,12 +64,26 @@ def test_planned_path_is_twice_differentiable_across_seat_off(body, seated_q, pl
     np.testing.assert_allclose(np.gradient(motion["dq"], t, axis=0)[1:-1], motion["ddq"][1:-1], atol=5e-2)
 
 
-def test_spec_defaults_are_the_plan_of_its_model(body, seated_q, plan):
-    spec = pd_controller_spec(seat_height_m=0.40, trunk_angle_rad=0.0)  # the seated_q fixture
+def test_spec_defaults_are_the_plan_of_its_model(body):
+    """The FMU's path defaults are the plan of its model from the body's own seated start."""
+    spec = pd_controller_spec(seat_height_m=0.40, trunk_angle_rad=0.0, ankle_behind_knee_m=0.12)
+    start = planned_start(body.params, seat_height_m=0.40, trunk_angle_rad=0.0, ankle_behind_knee_m=0.12)
+    plan = plan_rise(body, start)
     starts = {port.name: port.start for port in spec.parameters}
     for name in PLAN_NAMES:
         assert starts[name] == pytest.approx(plan.parameters[name], rel=1e-3, abs=1e-3), name
     assert "planned ZMP margin" in spec.description
+
+
+def test_the_planned_start_is_the_start_the_body_simulates():
+    from components.body.plant import BodyPlant
+
+    given = dict(mass_kg=68.0, height_m=1.62, seat_height_knee_fraction=1.15, ankle_behind_knee_m=0.04)
+    plant = BodyPlant(given)
+    start = planned_start(plant.params, **{k: v for k, v in given.items() if k not in ("mass_kg", "height_m")})
+    # the body's start differs from it only by the seat's static compression
+    np.testing.assert_allclose(plant.outputs[:3], start, atol=0.03)
+    np.testing.assert_allclose(plant.outputs[1:3], start[1:], atol=1e-12)
 
 
 def test_lqr_gain_stabilises_standing_in_continuous_and_sampled_time(body):
