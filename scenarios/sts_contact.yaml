@@ -1,5 +1,6 @@
-# The nominal scenario on unilateral feet (heel and toe contacts that can tip and slide). The main job: the paper's subject (92 kg, 1.93 m) rises from a 45 cm chair under the QP
-# controller at 1 kHz, on a force plate sampled at 100 Hz, with no link latency.
+# The nominal scenario on unilateral feet (heel and toe contacts that can tip and slide): the
+# paper's subject (92 kg, 1.93 m) rises from a 45 cm chair under the QP controller at 1 kHz, on a
+# force plate sampled at 100 Hz, with no link latency.
 name: sts_contact
 description: >-
   Sit-to-stand on unilateral (heel/toe) feet of the paper's subject (92 kg, 1.93 m, 45 cm chair): Exudyn body, hierarchical
