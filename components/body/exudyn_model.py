@@ -99,6 +99,19 @@ class ContactSettings:
         sphere touches its plane at the body's contact point. A contact is lost if the
         penetration ever reaches the radius (the sphere centre would cross the plane), so
         the radii are kept well above the static compressions.
+    seat_stop_depth_m, foot_stop_depth_m : float
+        Thickness of the compliant layer (buttock soft tissue, heel and toe pads), m: beyond
+        this penetration a hard stop engages, a concentric sphere smaller by this depth with
+        the stiffness below (bone on the seat or the floor). Zero force until then, so a run
+        that never compresses the layer that far is unchanged by it.
+    seat_stop_stiffness_n_m, foot_stop_stiffness_n_m : float
+        Stiffness of the hard stops, N/m: a fall onto the chair or the feet is held within
+        the sphere radius (a limp collapse from standing onto the chair, ~300 J, compresses
+        the seat stop by ~1.5 cm), so sitting back hard is an outcome and not a contact failure.
+    stop_restitution : float
+        Hunt–Crossley restitution of the stops, in (0, 1]: the compliant layer in front of
+        them already dissipates; a stiff stop with much damping would need a far smaller
+        explicit step (its damping rate grows with stiffness times penetration).
     """
 
     seat_height_m: float = 0.45
@@ -119,6 +132,11 @@ class ContactSettings:
     limit_damping_nms_rad: float = 100.0
     seat_sphere_radius_m: float = 0.05
     foot_sphere_radius_m: float = 0.03
+    seat_stop_depth_m: float = 0.02
+    seat_stop_stiffness_n_m: float = 3.0e6
+    foot_stop_depth_m: float = 0.01
+    foot_stop_stiffness_n_m: float = 5.0e6
+    stop_restitution: float = 0.9
 
 
 @dataclass(frozen=True)
@@ -133,6 +151,9 @@ class _Contact:
     friction: float
     friction_velocity_m_s: float
     radius_m: float
+    #: For a hard stop: the name of the compliant contact it backs (its force counts as that
+    #: contact's); None for a compliant contact.
+    stop_of: str | None = None
 
 
 @dataclass(frozen=True)
@@ -241,7 +262,8 @@ class ExudynBody:
 
     @property
     def contacts(self) -> tuple[_Contact, ...]:
-        """The contact spheres (seat first, then heel and toe), whatever their state."""
+        """The contact spheres (seat first, then heel and toe, then their hard stops in that
+        order), whatever their state."""
         return tuple(self._contacts)
 
     @property
@@ -272,6 +294,17 @@ class ExudynBody:
                 contacts.append(_Contact(name, BodyPoint(0, local), 0.0, s.ground_stiffness_n_m,
                                          s.ground_restitution, s.ground_friction_coefficient,
                                          s.ground_friction_velocity_m_s, r))
+        # Hard stops behind the compliant layers: concentric spheres smaller by the layer's
+        # depth, so that they touch once the layer is compressed that far.
+        for contact in list(contacts):
+            seat = contact.name == "seat"
+            depth = s.seat_stop_depth_m if seat else s.foot_stop_depth_m
+            stiffness = s.seat_stop_stiffness_n_m if seat else s.foot_stop_stiffness_n_m
+            if not 0.0 < depth < contact.radius_m:
+                raise ValueError(f"{contact.name} stop depth must be within (0, {contact.radius_m}) m (got {depth!r})")
+            contacts.append(replace(contact, name=f"{contact.name}_stop", stiffness_n_m=stiffness,
+                                    restitution=s.stop_restitution, radius_m=contact.radius_m - depth,
+                                    stop_of=contact.name))
         return contacts
 
     def full_coordinates(self, q: np.ndarray) -> np.ndarray:
@@ -362,7 +395,7 @@ class ExudynBody:
         forces : dict of contact name to normal force, N
         """
         z = self.full_coordinates(q)
-        active = [c for c in self._contacts if self.contact_gap(c, z) <= 1e-3]
+        active = [c for c in self._contacts if c.stop_of is None and self.contact_gap(c, z) <= 1e-3]
         for _ in range(30):
             forces, torques = self._static_loads(z, active)
             if np.any(forces < 0.0):
@@ -613,7 +646,8 @@ class ExudynBody:
         return read
 
     def contact_force(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Force on the body (2,) N and its point of application (2,) m for contact ``name``."""
+        """Force on the body (2,) N and its point of application (2,) m for contact ``name``
+        (a compliant contact or a hard stop, ``"seat_stop"``, ...)."""
         obj = self._contact_objects[name]
         force = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Force)
         point = self.mbs.GetObjectOutput(obj, exu.OutputVariableType.Position)
@@ -626,7 +660,7 @@ class ExudynBody:
             gap = self.contact_gap(contact, z, frames)
             if gap <= -PENETRATION_LIMIT * contact.radius_m:
                 raise RuntimeError(f"{contact.name} contact penetration {-1000 * gap:.1f} mm reached the contact "
-                                   f"sphere radius ({1000 * contact.radius_m:.0f} mm): contact too soft for this load")
+                                   f"sphere radius ({1000 * contact.radius_m:.0f} mm) through its hard stop")
 
     @property
     def has_seat(self) -> bool:
@@ -635,6 +669,10 @@ class ExudynBody:
     @property
     def contact_names(self) -> tuple[str, ...]:
         return tuple(self._contact_objects)
+
+    def stops_of(self, name: str) -> tuple[str, ...]:
+        """Names of the hard stops behind contact ``name``."""
+        return tuple(c.name for c in self._contacts if c.stop_of == name)
 
 
 def with_gravity(params: BodyParameters, gravity_m_s2: float) -> BodyParameters:

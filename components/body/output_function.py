@@ -123,6 +123,13 @@ class OutputFunction:
             fx, fy, _ = block(layout.contact_force(k))
             px, py = body.contact_point_of(contact, frames)
             contact_wrenches[contact.name] = (fx, fy, px * fy - py * fx)
+        # A hard stop's force is part of the contact it backs.
+        stop_normals = {}
+        for contact in body.contacts:
+            if contact.stop_of is not None:
+                stop = contact_wrenches.pop(contact.name)
+                stop_normals[contact.stop_of] = stop[1]
+                contact_wrenches[contact.stop_of] = tuple(a + b for a, b in zip(contact_wrenches[contact.stop_of], stop))
 
         # Inertial minus gravity wrench at O (paper eq. 1).
         m, g = params.total_mass_kg, params.gravity_m_s2
@@ -150,8 +157,10 @@ class OutputFunction:
         else:
             feet = dict(shank_angle=z[2] + z[-3], shank_angular_velocity=dz[2] + dz[-3], foot_angle=z[2],
                         foot_x=z[0], heel_normal_force=heel[1], toe_normal_force=toe[1])
+        stops = dict(seat_stop_force=stop_normals.get("seat", 0.0),
+                     foot_stop_force=stop_normals.get("heel", 0.0) + stop_normals.get("toe", 0.0))
         values = {
-            **feet,
+            **feet, **stops,
             "q_ankle": z[-3], "q_knee": z[-2], "q_hip": z[-1],
             "dq_ankle": dz[-3], "dq_knee": dz[-2], "dq_hip": dz[-1],
             "ddq_ankle": ddz[-3], "ddq_knee": ddz[-2], "ddq_hip": ddz[-1],

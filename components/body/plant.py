@@ -187,21 +187,31 @@ class BodyPlant:
         motion = chain.motion(z, dz, ddz, frames)
         head_point = body.head_point
         head = chain.point_from(frames[head_point.body], head_point.local_m)
-        chair = (0.0, 0.0, 0.0)
+        def wrench(name):
+            """Force and moment at O of contact ``name`` with its hard stops, and the stops' normal force."""
+            (fx, fy), (px, py) = body.contact_force(name)
+            total, stop_normal = [fx, fy, px * fy - py * fx], 0.0
+            for stop in body.stops_of(name):
+                (sx, sy), (qx, qy) = body.contact_force(stop)
+                total = [total[0] + sx, total[1] + sy, total[2] + (qx * sy - qy * sx)]
+                stop_normal += float(sy)
+            return tuple(float(v) for v in total), stop_normal
+
+        chair, seat_stop = (0.0, 0.0, 0.0), 0.0
         if body.has_seat:
-            (fx, fy), (px, py) = body.contact_force("seat")
-            chair = (float(fx), float(fy), float(px * fy - py * fx))
+            chair, seat_stop = wrench("seat")
         total = self.inertial_minus_gravity_wrench(motion)
         if body.foot_model == "welded":
             ground = (total[0] - chair[0], total[1] - chair[1], total[2] - chair[2])
-            feet = [z[-3], dz[-3], 0.0, 0.0, 0.0, 0.0]
+            feet, foot_stop = [z[-3], dz[-3], 0.0, 0.0, 0.0, 0.0], 0.0
         else:
-            gx = gy = gm = 0.0
+            gx = gy = gm = foot_stop = 0.0
             normals = []
             for name in ("heel", "toe"):
-                (fx, fy), (px, py) = body.contact_force(name)
-                gx, gy, gm = gx + fx, gy + fy, gm + px * fy - py * fx
-                normals.append(float(fy))
+                (fx, fy, mz), stop_normal = wrench(name)
+                gx, gy, gm = gx + fx, gy + fy, gm + mz
+                normals.append(fy)
+                foot_stop += stop_normal
             ground = (float(gx), float(gy), float(gm))
             feet = [z[2] + z[-3], dz[2] + dz[-3], z[2], z[0], *normals]
         seated = chair[1] > 0.0
@@ -210,7 +220,7 @@ class BodyPlant:
         values = [*z[-3:], *dz[-3:], *ddz[-3:], *motion.com, *motion.com_velocity, *motion.com_acceleration,
                   motion.angular_momentum_com, head[0], head[1], chair[1], chair[0], 1.0 if seated else 0.0,
                   *chair, *ground, ground[2] / ground[1] if valid else 0.0, 1.0 if valid else 0.0,
-                  total[2] / total[1] if valid else 0.0, *feet]
+                  total[2] / total[1] if valid else 0.0, *feet, seat_stop, foot_stop]
         out = self.outputs
         out[:] = values
         if not np.isfinite(out).all():

@@ -51,6 +51,8 @@ OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("foot_x", "m", "x of the floating foot's ankle frame, 0 at a seated start (0 with welded feet)"),
     ("heel_normal_force", "N", "ground normal force on the heel (contact feet; 0 welded)"),
     ("toe_normal_force", "N", "ground normal force on the toe (contact feet; 0 welded)"),
+    ("seat_stop_force", "N", "normal force of the seat's hard stop (> 0: soft tissue compressed through)"),
+    ("foot_stop_force", "N", "normal force of the heel and toe hard stops (contact feet; 0 welded)"),
 )
 
 

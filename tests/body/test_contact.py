@@ -165,3 +165,28 @@ def test_hyper_extension_stops_are_stiff_one_sided_springs(joint, push_nm):
     _, rows = run(body, lambda t, q, dq: -ref.gravity(q) + extra - 30.0 * dq, 1.5)
     assert rows[-1, joint] == pytest.approx(limit + push_nm / stiffness, abs=2e-4)
     assert abs(rows[-1, 3 + joint]) < 1e-4  # at rest against the stop (the free joints drift)
+
+
+@pytest.mark.parametrize("foot_model", ["welded", "contact"])
+def test_a_limp_collapse_from_standing_onto_the_chair_is_held_by_the_hard_stops(foot_model):
+    """No torques from a half-standing posture: the body drops onto the chair at a speed the
+    compliant seat alone cannot hold (it used to stop the run at 46 mm of a 50 mm sphere). The
+    seat's hard stop engages beyond its layer and the run goes on, the sphere well short of
+    crossing the seat."""
+    body = make_body({"start_seated": False, "start_at_rest": False, "q_ankle_start": -0.2,
+                      "q_knee_start": 0.9, "q_hip_start": -0.5}, foot_model=foot_model)
+    _, rows = run(body, lambda t, q, dq: np.zeros(3), 1.5)
+    assert np.isfinite(rows).all()
+    stop = rows[:, column("seat_stop_force")]
+    assert stop.max() > 1e3, "the fall should reach the seat's hard stop"
+    layer_and_stop = rows[:, column("chair_normal_force")]
+    assert layer_and_stop.max() > stop.max()
+    seat = next(c for c in body.plant.body.contacts if c.name == "seat")
+    gap = body.plant.body.contact_gap(seat, body.plant.body.state()[0])
+    assert gap > -0.9 * seat.radius_m
+
+
+def test_the_hard_stops_carry_nothing_at_a_seated_start():
+    body = make_body({"mass_kg": 92.0, "height_m": 1.93}, foot_model="contact")
+    _, rows = run(body, lambda t, q, dq: body.static_torques, 0.2)
+    assert np.all(rows[:, column("seat_stop_force")] == 0.0) and np.all(rows[:, column("foot_stop_force")] == 0.0)
