@@ -34,6 +34,9 @@ class BodyComponent(Component):
         Integrator step, s (default 1 ms welded, 0.25 ms contact).
     table : {"de_leva", "winter"}
         Anthropometric table.
+    actuator : {"ideal", "generators"}
+        ``ideal``: the torque inputs act as given; ``generators``: they are requests to the
+        torque generators (:mod:`components.body.actuators`), which saturate and lag them.
 
     Notes
     -----
@@ -45,8 +48,10 @@ class BodyComponent(Component):
     notes = "runs in-process; needs exudyn"
 
     def __init__(self, foot_model: str = "welded", integrator: str = "rk4", internal_step_s: float | None = None,
-                 table: str = "de_leva"):
+                 table: str = "de_leva", actuator: str = "ideal"):
         self.options = dict(foot_model=foot_model, integrator=integrator, internal_step_s=internal_step_s, table=table)
+        if actuator != "ideal":  # the default leaves the fingerprint of existing runs as it was
+            self.options["actuator"] = actuator
         variables = [Variable(n, "input", unit=u, start=0.0, description=d) for n, u, d in INPUTS]
         variables += [Variable(n, "output", unit=u, start=0.0, description=d) for n, u, d in OUTPUTS]
         variables += [Variable(p.name, "parameter", type=p.type, unit=p.unit, start=p.default,

@@ -28,8 +28,8 @@ from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
 OPTIONS_FILE = "body_fmu_options.json"
 _SLAVE_MODULE = "sts_body"
 _SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "exudyn_model.py", "ports.py", "output_function.py",
-            "plant.py")
-_OPTION_NAMES = ("foot_model", "integrator", "internal_step_s", "table")
+            "plant.py", "actuators.py", "data/anderson2007_table3.csv")
+_OPTION_NAMES = ("foot_model", "integrator", "internal_step_s", "table", "actuator")
 
 
 class StsBody(Fmi2Slave):
@@ -170,6 +170,7 @@ def build_body_fmu(out_dir: Path, **options) -> Path:
         (package / "body").mkdir(parents=True)
         (package / "__init__.py").write_text("")
         for name in _SOURCES:
+            (package / "body" / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(here / name, package / "body" / name)
         options_file = stage / OPTIONS_FILE
         options_file.write_text(json.dumps(options, sort_keys=True))

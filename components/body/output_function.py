@@ -23,8 +23,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from components.body import actuators
 from components.body.exudyn_model import PENETRATION_LIMIT
 from components.body.ports import OUTPUT_NAMES
+
+#: Size of the actuator block after the raw Exudyn state: the torque request (3), the torque
+#: applied over the last step (3) and the generators' activations (6, extension and flexion
+#: per joint).
+ACTUATOR_BLOCK = 12
 
 #: Ground load (fraction of the weight) below which the feet count as unloaded for the CoP.
 LOADED_FRACTION = 1e-3
@@ -83,9 +89,17 @@ class OutputFunction:
     #: contacts, m (1 without contacts); not positive once a sphere sank too deep.
     MARGIN = len(OUTPUT_NAMES) + 1
 
-    def __init__(self, body):
-        self.function = self._build(body)
-        self.raw = np.zeros(body.raw_state_layout.size)
+    def __init__(self, body, generators: actuators.TorqueGenerators | None = None):
+        if generators is None:
+            p = body.params
+            generators = actuators.TorqueGenerators("ideal", 1.0, p.total_mass_kg, p.height_m, p.gravity_m_s2)
+        self.function = self._build(body, generators)
+        size = body.raw_state_layout.size
+        self.raw = np.zeros(size + ACTUATOR_BLOCK)
+        #: Views of :attr:`raw`: what the Exudyn state reader fills, and the actuator block.
+        self.exudyn_raw = self.raw[:size]
+        self.request, self.applied, self.activation = (self.raw[size:size + 3], self.raw[size + 3:size + 6],
+                                                       self.raw[size + 6:])
         self.result = np.zeros(len(OUTPUT_NAMES) + 2)
         self.outputs = self.result[:len(OUTPUT_NAMES)]
         self._buffer, self._trigger = self.function.buffer()
@@ -98,11 +112,11 @@ class OutputFunction:
         self._trigger()
 
     @staticmethod
-    def _build(body) -> ca.Function:
+    def _build(body, generators) -> ca.Function:
         chain, params, layout = body.chain, body.params, body.raw_state_layout
         n = chain.n
-        raw = ca.SX.sym("raw", layout.size)
-        scalars = [raw[i] for i in range(layout.size)]
+        raw = ca.SX.sym("raw", layout.size + ACTUATOR_BLOCK)
+        scalars = [raw[i] for i in range(layout.size + ACTUATOR_BLOCK)]
 
         def block(part: slice) -> list:
             return scalars[part]
@@ -157,10 +171,26 @@ class OutputFunction:
         else:
             feet = dict(shank_angle=z[2] + z[-3], shank_angular_velocity=dz[2] + dz[-3], foot_angle=z[2],
                         foot_x=z[0], heel_normal_force=heel[1], toe_normal_force=toe[1])
+        # Actuators: the request against the envelope at the current state; the applied torque
+        # and the activations pass through.
+        block = scalars[layout.size:]
+        request, applied, activation = ca.vertcat(*block[0:3]), block[3:6], block[6:12]
+        q_joint, dq_joint = ca.vertcat(*z[-3:]), ca.vertcat(*dz[-3:])
+        demand = actuators.demand_expressions(request, q_joint, dq_joint, generators.scale,
+                                              actuators.coefficients(generators.group))
+        actuated = {}
+        for j, joint in enumerate(actuators.JOINTS):
+            if generators.kind == "ideal":
+                signed = ca.sign(request[j]) * demand[j]
+            else:
+                signed = actuators.SIGNS[j] * (activation[2 * j + 1] - activation[2 * j])
+            actuated[f"tau_actual_{joint}"] = applied[j]
+            actuated[f"activation_{joint}"] = signed
+            actuated[f"torque_margin_{joint}"] = 1.0 - demand[j]
         stops = dict(seat_stop_force=stop_normals.get("seat", 0.0),
                      foot_stop_force=stop_normals.get("heel", 0.0) + stop_normals.get("toe", 0.0))
         values = {
-            **feet, **stops,
+            **feet, **stops, **actuated,
             "q_ankle": z[-3], "q_knee": z[-2], "q_hip": z[-1],
             "dq_ankle": dz[-3], "dq_knee": dz[-2], "dq_hip": dz[-1],
             "ddq_ankle": ddz[-3], "ddq_knee": ddz[-2], "ddq_hip": ddz[-1],

@@ -30,6 +30,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from components.body.actuators import TorqueGenerators
 from components.body.anthropometrics import BodyParameters, seated_posture
 from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
 from components.body.output_function import LOADED_FRACTION as _LOADED_FRACTION
@@ -37,7 +38,8 @@ from components.body.output_function import OutputFunction
 from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
 
 _POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
-             "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad")
+             "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad",
+             "strength", "activation_time_s", "deactivation_time_s")
 _NON_NEGATIVE = ("friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
 _UNIT_INTERVAL = ("seat_restitution", "ground_restitution")
 
@@ -83,6 +85,10 @@ class BodyPlant:
     table : {"de_leva", "winter"}
     start_time : float
         s.
+    actuator : {"ideal", "generators"}
+        ``ideal``: the torque inputs are applied as they are; ``generators``: they are
+        requests to the torque generators of :mod:`components.body.actuators` (angle- and
+        velocity-dependent strength, activation dynamics), which saturate and lag them.
 
     Attributes
     ----------
@@ -97,7 +103,7 @@ class BodyPlant:
 
     def __init__(self, parameters: Mapping[str, float | int | bool] = {}, foot_model: str = "welded",
                  integrator: str = "rk4", internal_step_s: float | None = None, table: str = "de_leva",
-                 start_time: float = 0.0):
+                 start_time: float = 0.0, actuator: str = "ideal"):
         values = self.parameters = resolve_parameters(parameters)
         params = BodyParameters.from_subject(values["mass_kg"], values["height_m"], table)
         self.params = params = with_gravity(params, values["gravity_m_s2"])
@@ -122,9 +128,19 @@ class BodyPlant:
             q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
         self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)
         self._weight = params.total_mass_kg * params.gravity_m_s2
-        self.output_function = OutputFunction(self.body)
-        self._read_raw_state = self.body.state_reader(self.output_function.raw)
-        self.outputs = self.output_function.outputs
+        try:
+            self.actuator = TorqueGenerators(actuator, values["strength"], params.total_mass_kg, params.height_m,
+                                             params.gravity_m_s2, values["activation_time_s"],
+                                             values["deactivation_time_s"])
+        except ValueError as error:
+            raise ValueError(str(error)) from None
+        z0, dz0 = self.body.state()[:2]
+        self.actuator.start(self.body.static_torques, z0[-3:], dz0[-3:])
+        self.output_function = function = OutputFunction(self.body, self.actuator)
+        function.request[:] = function.applied[:] = self.body.static_torques
+        function.activation[:] = self.actuator.activation
+        self._read_raw_state = self.body.state_reader(function.exudyn_raw)
+        self.outputs = function.outputs
         self.reference_outputs = False
         self.update_outputs()
 
@@ -138,9 +154,19 @@ class BodyPlant:
         return self.body.time
 
     def step(self, tau: np.ndarray, end_time: float) -> None:
-        """Hold the joint torques ``tau`` (3,) N m and integrate to ``end_time`` s."""
-        self.body.set_torques(tau)
+        """Hold the joint torque request ``tau`` (3,) N m and integrate to ``end_time`` s.
+
+        The actuator turns the request into the torque applied over the step (the request
+        itself for the ideal actuator), from the joint state at its start.
+        """
+        function = self.output_function
+        outputs = self.outputs
+        applied = self.actuator.step(tau, outputs[0:3], outputs[3:6], end_time - self.body.time)
+        function.request[:] = tau
+        self.body.set_torques(applied)
         self.body.advance_to(end_time)
+        function.applied[:] = applied
+        function.activation[:] = self.actuator.activation
         self.update_outputs()
 
     def inertial_minus_gravity_wrench(self, motion) -> tuple[float, float, float]:
@@ -176,6 +202,22 @@ class BodyPlant:
     def _raise_not_finite(self) -> None:
         bad = [n for n, v in zip(OUTPUT_NAMES, self.outputs) if not math.isfinite(v)]
         raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")
+
+    def _actuator_outputs_reference(self, q: np.ndarray, dq: np.ndarray) -> list[float]:
+        """Applied torque, signed activation and margin per joint, with NumPy."""
+        from components.body import actuators
+
+        function = self.output_function
+        request, applied, activation = function.request, function.applied, function.activation
+        e, f = (np.asarray(v).ravel() for v in actuators.envelope_function(self.actuator.group)(
+            q, dq, self.actuator.scale))
+        t = actuators.SIGNS * request
+        demand = np.abs(t) / np.maximum(np.where(t < 0.0, e, f), actuators.MIN_LIMIT_NM)
+        if self.actuator.kind == "ideal":
+            signed = np.sign(request) * demand
+        else:
+            signed = actuators.SIGNS * (activation[1::2] - activation[0::2])
+        return [*applied, *signed, *(1.0 - demand)]
 
     def update_outputs_reference(self) -> None:
         """:meth:`update_outputs` quantity by quantity, with the NumPy kinematics."""
@@ -220,7 +262,8 @@ class BodyPlant:
         values = [*z[-3:], *dz[-3:], *ddz[-3:], *motion.com, *motion.com_velocity, *motion.com_acceleration,
                   motion.angular_momentum_com, head[0], head[1], chair[1], chair[0], 1.0 if seated else 0.0,
                   *chair, *ground, ground[2] / ground[1] if valid else 0.0, 1.0 if valid else 0.0,
-                  total[2] / total[1] if valid else 0.0, *feet, seat_stop, foot_stop]
+                  total[2] / total[1] if valid else 0.0, *feet, seat_stop, foot_stop,
+                  *self._actuator_outputs_reference(z[-3:], dz[-3:])]
         out = self.outputs
         out[:] = values
         if not np.isfinite(out).all():

@@ -53,6 +53,15 @@ OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("toe_normal_force", "N", "ground normal force on the toe (contact feet; 0 welded)"),
     ("seat_stop_force", "N", "normal force of the seat's hard stop (> 0: soft tissue compressed through)"),
     ("foot_stop_force", "N", "normal force of the heel and toe hard stops (contact feet; 0 welded)"),
+    ("tau_actual_ankle", "N.m", "ankle torque the actuator applied over the last step"),
+    ("tau_actual_knee", "N.m", "knee torque the actuator applied over the last step"),
+    ("tau_actual_hip", "N.m", "hip torque the actuator applied over the last step"),
+    ("activation_ankle", "1", "ankle generator activation, signed as the torque (ideal: request / limit)"),
+    ("activation_knee", "1", "knee generator activation, signed as the torque (ideal: request / limit)"),
+    ("activation_hip", "1", "hip generator activation, signed as the torque (ideal: request / limit)"),
+    ("torque_margin_ankle", "1", "1 - |request| / limit at the current state (<= 0: saturated)"),
+    ("torque_margin_knee", "1", "1 - |request| / limit at the current state (<= 0: saturated)"),
+    ("torque_margin_hip", "1", "1 - |request| / limit at the current state (<= 0: saturated)"),
 )
 
 
@@ -94,6 +103,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("hip_max_rad", "Real", 0.35, "rad", "hip hyper-extension limit (q_hip <= this)"),
     Parameter("limit_stiffness_nm_rad", "Real", 5.0e3, "N.m/rad", "joint-limit stiffness"),
     Parameter("limit_damping_nms_rad", "Real", 100.0, "N.m.s/rad", "joint-limit damping"),
+    Parameter("strength", "Real", 1.0, "1", "torque generators: scale of every joint's strength (1 young adult)"),
+    Parameter("activation_time_s", "Real", 0.015, "s", "torque generators: activation time constant"),
+    Parameter("deactivation_time_s", "Real", 0.05, "s", "torque generators: deactivation time constant"),
 )
 
 PARAMETER_DEFAULTS: dict[str, float | bool] = {p.name: p.default for p in PARAMETERS}
