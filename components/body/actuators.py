@@ -142,6 +142,18 @@ def torque_bounds(q, dq, scale, c: np.ndarray):
     return low, high
 
 
+def generator_bounds(q, dq, strength, params, group: str = "male,18-25"):
+    """Bounds (3,) of the port torques the generators of a subject can give at ``(q, dq)``.
+
+    For the controllers' models: ``params`` a ``BodyParameters`` (mass, height, gravity),
+    ``strength`` a number or symbol; any CasADi type for ``q``, ``dq``.
+    """
+    c = coefficients(group)
+    check_table_validity(c)
+    scale = 2.0 * strength * params.total_mass_kg * params.height_m * params.gravity_m_s2
+    return torque_bounds(q, dq, scale, c)
+
+
 @lru_cache(maxsize=8)
 def envelope_function(group: str = "male,18-25") -> ca.Function:
     """``(q (3), dq (3), scale) -> (E (3), F (3))``, the limits of :func:`envelope_expressions`."""

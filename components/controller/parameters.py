@@ -98,6 +98,11 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("contact_gap_m", "m", 0.005,
               "paper law: the seat constraint applies while the seat point is within this of its start height", 0.0),
     Parameter("max_joint_acceleration", "rad/s2", 100.0, "bound on every planned joint acceleration", 0.0, True),
+    Parameter("actuator_model", "", 0.0,
+              "0: torque bounds tau_max_* only; 1: also the body's torque generators at the measured state "
+              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the bounds assume (actuator_model 1)",
+              0.0, True),
 )
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}

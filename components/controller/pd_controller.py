@@ -48,6 +48,7 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
+from components.body.actuators import generator_bounds
 from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
@@ -86,6 +87,11 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs)", 0.0, True),
     Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs)", 0.0, True),
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
+    Parameter("actuator_model", "", 0.0,
+              "0: saturate at tau_max_* only; 1: also at the body's torque generators at the measured state "
+              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model 1)",
+              0.0, True),
 )
 _INDEX = {p.name: i for i, p in enumerate(PD_PARAMETERS)}
 
@@ -261,10 +267,14 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     changed = ca.logic_and(use_limiter, ca.fabs(limited - command[0]) > 1e-9)
     command = ca.vertcat(ca.if_else(use_limiter, limited, command[0]), command[1], command[2])
     limit = ca.vertcat(p[_INDEX["tau_max_ankle"]], p[_INDEX["tau_max_knee"]], p[_INDEX["tau_max_hip"]])
-    tau = ca.fmin(ca.fmax(command, -limit), limit)
+    generators = p[_INDEX["actuator_model"]] > 0.5
+    gen_low, gen_high = generator_bounds(q, dq, p[_INDEX["strength"]], body.params)
+    low = ca.if_else(generators, ca.fmax(-limit, gen_low), -limit)
+    high = ca.if_else(generators, ca.fmin(limit, gen_high), limit)
+    tau = ca.fmin(ca.fmax(command, low), high)
     code = validity_code(p, PD_PARAMETERS)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), tau)
-    saturated = ca.if_else(ca.mmax(ca.fabs(command) - limit) > 0, 1, 0)
+    saturated = ca.if_else(ca.mmax(ca.fmax(command - high, low - command)) > 0, 1, 0)
     x_next = ca.vertcat(1.0, start, q_start)
     y = ca.vertcat(tau, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
                    ca.if_else(changed, 1, 0), code, ca.if_else(code > 0, float("nan"), 0.0))

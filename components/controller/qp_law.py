@@ -41,13 +41,15 @@ Two variants share the variables and rows; the parameter ``variant`` switches ro
   from the seat-off posture), a head reference likewise, joint range barriers, and a
   viability barrier on the extrapolated CoM ξ = x + ẋ/ω − L/(m z ω) between heel and toe.
 
-Joint torque limits apply to both variants.
+Joint torque limits apply to both variants: symmetric ``tau_max_*`` and, with
+``actuator_model`` 1, the envelope of the body's torque generators at the measured state.
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
+from components.body.actuators import generator_bounds
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import PARAMETER_INDEX, QP_PARAMETERS, VARIANT_PAPER
 from components.controller.references import minimum_jerk, sigmoid
@@ -346,6 +348,12 @@ class QpLaw:
         seat_floor = ca.if_else(seat_hold, support, 0.0)
 
         tau_max = ca.vertcat(_param(p, "tau_max_ankle"), _param(p, "tau_max_knee"), _param(p, "tau_max_hip"))
+        # With ``actuator_model`` 1 the torque rows also keep the torque within what the body's
+        # generators can give at the measured state (angle and velocity), as fractions of tau_max.
+        generators = _param(p, "actuator_model") > 0.5
+        gen_low, gen_high = generator_bounds(q, dq, _param(p, "strength"), params)
+        tau_low = ca.if_else(generators, ca.fmax(-1.0, gen_low / tau_max), -1.0)
+        tau_high = ca.if_else(generators, ca.fmin(1.0, gen_high / tau_max), 1.0)
         rows = ca.vertcat(
             js @ ddq,                                               # 0-1 seat held still
             a - edge_inverse @ lam_contact @ js @ ddq,              # 2-3 eq. (12) in edge form
@@ -376,7 +384,7 @@ class QpLaw:
             when(paper_contact, eq12[0], eq12[0]), when(paper_contact, eq12[1], eq12[1]),
             when(default, 0.0, inf), when(default, 0.0, inf),
             when(default, 0.0, inf), when(default, 0.0, inf),
-            (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0),
+            (tau_low[0], tau_high[0]), (tau_low[1], tau_high[1]), (tau_low[2], tau_high[2]),
             when(viability, 0.0, inf), when(viability, 0.0, inf),
             when(default, 0.0, inf), when(default, 0.0, inf), when(default, 0.0, inf),
             when(seat_hold, seat_floor, inf),
