@@ -108,6 +108,11 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("timing_reference_height_m", "m", 1.93,
               "momentum_onset_s, momentum_duration_s and head_rise_duration_s are for a subject of this height; "
               "the law scales them by sqrt(model height / this)", 0.0, True),
+    Parameter("actuator_model", "", 0.0,
+              "0: torque bounds tau_max_* only; 1: also the body's torque generators at the measured state "
+              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the bounds assume (actuator_model 1)",
+              0.0, True),
 )
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}
