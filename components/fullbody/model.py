@@ -1,0 +1,154 @@
+"""The full-body tree as a Pinocchio model, with its markers.
+
+Pinocchio (``pin`` on PyPI) supplies the rigid-body algorithms: forward kinematics and joint
+Jacobians for the reconstruction, RNEA/ABA and the centroidal momentum and its derivative
+for the dynamics. Every DOF is a one-axis joint (``JointModelPX/PY/PZ`` and
+``JointModelRevoluteUnaligned``), so the configuration is a plain vector of angles and
+translations, ``nq == nv``, with box limits; segments with several DOF hang on massless
+intermediate bodies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .markermap import FullBodyMarkerMap
+from .parameters import REFERENCE_STATURE_M, FullBodyParameters
+
+
+def _joint_model(joint) -> pin.JointModel:
+    axis = np.asarray(joint.axis, float)
+    if joint.prismatic:
+        return {0: pin.JointModelPX, 1: pin.JointModelPY, 2: pin.JointModelPZ}[int(np.argmax(np.abs(axis)))]()
+    return pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))
+
+
+@dataclass
+class FullBodyModel:
+    """Pinocchio model and data of a :class:`FullBodyParameters`, and its markers.
+
+    Attributes
+    ----------
+    params : FullBodyParameters
+    model, data : pinocchio.Model, pinocchio.Data
+    segment_joint : dict of str to int
+        Pinocchio joint carrying each segment (the last of its DOF).
+    marker_names : tuple of str
+    marker_joint : (k,) int
+        Joint of each marker's segment.
+    marker_local_m : (k, 3) m
+        Marker positions in their segment's frame (scaled).
+    technical : (k,) bool
+        Cluster markers (positions calibrated on the recording).
+    lower, upper : (nq,)
+        Joint limits.
+    """
+
+    params: FullBodyParameters
+    model: pin.Model
+    data: pin.Data
+    segment_joint: dict
+    marker_names: tuple
+    marker_joint: np.ndarray
+    marker_local_m: np.ndarray
+    technical: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    def with_marker_positions(self, local_m: np.ndarray) -> "FullBodyModel":
+        """The same model with other marker positions (the calibrated clusters)."""
+        return FullBodyModel(self.params, self.model, self.model.createData(), self.segment_joint, self.marker_names,
+                             self.marker_joint, np.array(local_m, float), self.technical, self.lower, self.upper)
+
+    def marker_positions(self, q: np.ndarray) -> np.ndarray:
+        """World positions (k, 3) m of the markers at configuration ``q``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return self._positions()
+
+    def _positions(self) -> np.ndarray:
+        out = np.empty((len(self.marker_joint), 3))
+        for k, (j, p) in enumerate(zip(self.marker_joint, self.marker_local_m)):
+            oMi = self.data.oMi[int(j)]
+            out[k] = oMi.rotation @ p + oMi.translation
+        return out
+
+    def marker_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Marker positions (k, 3) and their Jacobians (k, 3, nv) at ``q``.
+
+        From the joint Jacobians in the world-aligned frame at each joint: the velocity of a
+        point p fixed to joint i is v_i + ω_i × (p − o_i).
+        """
+        pin.computeJointJacobians(self.model, self.data, q)
+        positions = self._positions()
+        jac = np.empty((len(self.marker_joint), 3, self.model.nv))
+        cache: dict[int, np.ndarray] = {}
+        for k, j in enumerate(self.marker_joint):
+            j = int(j)
+            if j not in cache:
+                cache[j] = pin.getJointJacobian(self.model, self.data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            J = cache[j]
+            r = positions[k] - self.data.oMi[j].translation
+            # ω × r = −r × ω: subtract the skew matrix of r times the angular rows
+            jac[k] = J[:3] - np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]) @ J[3:]
+        return positions, jac
+
+    def joint_positions(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World origin (3,) m of every segment (its proximal joint centre)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return {name: self.data.oMi[j].translation.copy() for name, j in self.segment_joint.items()}
+
+
+def build_model(params: FullBodyParameters, marker_map: FullBodyMarkerMap | None = None,
+                vertical_axis: int = 1) -> FullBodyModel:
+    """Pinocchio model of ``params`` in a lab frame whose ``vertical_axis`` points up.
+
+    Parameters
+    ----------
+    params : FullBodyParameters
+    marker_map : FullBodyMarkerMap, optional
+        Markers to place (scaled like their segment); none when omitted.
+    vertical_axis : int
+        Lab axis (0, 1, 2) opposite to gravity.
+    """
+    model = pin.Model()
+    model.name = "full_body"
+    gravity = np.zeros(3)
+    gravity[vertical_axis] = -params.gravity_m_s2
+    model.gravity = pin.Motion(gravity, np.zeros(3))
+    segment_joint: dict[str, int] = {}
+    lower, upper = [], []
+    for seg in params.segments:
+        parent = 0 if not seg.parent else segment_joint[seg.parent]
+        placement = pin.SE3(np.eye(3), np.asarray(seg.origin_m, float))
+        for k, joint in enumerate(seg.joints):
+            if k > 0:
+                model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+            parent = model.addJoint(parent, _joint_model(joint), placement, joint.name)
+            placement = pin.SE3.Identity()
+            lower.append(joint.lower)
+            upper.append(joint.upper)
+        inertia = pin.Inertia(seg.mass_kg, np.asarray(seg.com_m, float), np.diag(np.asarray(seg.inertia_kgm2, float)))
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+        segment_joint[seg.name] = parent
+    data = model.createData()
+
+    names, joints, local, technical = [], [], [], []
+    if marker_map is not None:
+        stature = params.height_m / REFERENCE_STATURE_M
+        by_name = {s.name: s for s in params.segments}
+        for m in marker_map.markers:
+            seg = by_name[m.segment]
+            names.append(m.name)
+            joints.append(segment_joint[seg.name])
+            local.append(np.asarray(m.position_m) * stature * params.scales[seg.scale_group])
+            technical.append(m.technical)
+    return FullBodyModel(params, model, data, segment_joint, tuple(names), np.array(joints, int),
+                         np.array(local, float).reshape(-1, 3), np.array(technical, bool),
+                         np.array(lower), np.array(upper))
