@@ -198,6 +198,14 @@ def cmd_analyze(args) -> int:
         raise ScenarioError(args.markers, "subject", str(exc)) from None
     out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
     written = write_analysis(analysis, out, args.format)
+    if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
+        from components.fullbody.analysis import analyze_full_body
+        from components.fullbody.output import write_full_body
+
+        full = analyze_full_body(analysis, args.full_body_map, args.height)
+        written.update(write_full_body(analysis, full, out, args.format))
+        console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
+                      f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
     if args.compare:
         from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
 
@@ -318,6 +326,10 @@ def parser() -> argparse.ArgumentParser:
                    help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
                    "aligned at seat-off (repeatable)")
     p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
+    p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
+                   help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
+                   "Fig. 4/5 with both models and their differences in summary.json")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

@@ -71,9 +71,13 @@ class FullBodyReconstruction:
     iterations: np.ndarray
 
     @property
-    def marker_rms_m(self) -> dict[str, float]:
-        """RMS residual per marker over the recording."""
-        return {n: float(np.sqrt(np.nanmean(self.residual_m[:, k] ** 2))) for k, n in enumerate(self.marker_names)}
+    def marker_rms_m(self) -> dict[str, float | None]:
+        """RMS residual per marker over the recording (None for a marker never seen)."""
+        out = {}
+        for k, name in enumerate(self.marker_names):
+            seen = np.isfinite(self.residual_m[:, k])
+            out[name] = float(np.sqrt(np.mean(self.residual_m[seen, k] ** 2))) if seen.any() else None
+        return out
 
     @property
     def overall_rms_m(self) -> float:
