@@ -192,6 +192,10 @@ def cmd_analyze(args) -> int:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    if args.model != "3r":  # checked before anything is computed or written
+        from components.fullbody.markermap import load_full_body_map
+
+        full_body_map = load_full_body_map(args.full_body_map)
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
@@ -202,7 +206,7 @@ def cmd_analyze(args) -> int:
         from components.fullbody.analysis import analyze_full_body
         from components.fullbody.output import write_full_body
 
-        full = analyze_full_body(analysis, args.full_body_map, args.height)
+        full = analyze_full_body(analysis, full_body_map, args.height)
         written.update(write_full_body(analysis, full, out, args.format))
         console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
                       f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")

@@ -103,6 +103,10 @@ def measure_scales(params_at: callable, marker_map: FullBodyMarkerMap, measured:
                    vertical_axis: int) -> dict[str, float]:
     """Scale groups from the median distances of the map's marker pairs.
 
+    A pair across a joint (C7 to the hip joint centres) is nearer in a flexed pose than in
+    the neutral one, so a recording spent mostly flexed shortens that segment; a high
+    percentile instead of the median is biased by noise and was worse on the OpenCap rises.
+
     ``params_at(scales)`` builds the parameters to compare with (neutral pose distances).
     """
     neutral = build_model(params_at({}), marker_map, vertical_axis)
