@@ -7,6 +7,7 @@ Errors are printed as one line on stderr, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -105,6 +106,12 @@ def cmd_info(args) -> int:
             table.add_row(name, comp.kind, f"{scenario.period_of(name) * 1e3:g} ms", count("input"), count("output"),
                           count("parameter"), comp.notes)
         console.print(table)
+        if scenario.values:
+            console.print("[bold]values[/]: " + ", ".join(f"{k} = {v:g}" for k, v in scenario.values.items()))
+        for name, spec in scenario.components.items():
+            given = {**spec.options, **spec.parameters}
+            if given:
+                console.print(f"[bold]{name}[/]: " + ", ".join(f"{k} = {v}" for k, v in given.items()), soft_wrap=True)
         links = Table(title="links")
         for col in ("name", "from → to", "signals", "latency", "impairments"):
             links.add_column(col)
@@ -164,22 +171,26 @@ def cmd_build(args) -> int:
 
 def cmd_export(args) -> int:
     from .export import export_osp
+    from .outdir import check_out, write_result_folder
     from .scenario import load_scenario
     from .system import assemble
 
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
+    out = check_out(args.out)
     system = assemble(scenario, base_dir, args.scenario)
     try:
-        path = export_osp(system, Path(args.out))
+        write_result_folder(out, lambda folder: export_osp(system, folder), kind="export")
     finally:
         system.close()
-    _console(args.quiet).print(f"written: {path}")
+    _console(args.quiet).print(f"written: {out / 'OspSystemStructure.xml'}")
     return 0
 
 
 def cmd_analyze(args) -> int:
     from components.body.analysis import AnalysisOptions, analyze_recording
     from components.body.analysis.output import write_analysis
+
+    from .outdir import check_out, write_result_folder
 
     console = _console(args.quiet)
     anterior = None
@@ -196,27 +207,35 @@ def cmd_analyze(args) -> int:
         from components.fullbody.markermap import load_full_body_map
 
         full_body_map = load_full_body_map(args.full_body_map)
+    out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
-    out = Path(args.out) if args.out else Path("results") / f"analysis-{Path(args.markers).stem}"
-    written = write_analysis(analysis, out, args.format)
+    full = None
     if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
         from components.fullbody.analysis import analyze_full_body
         from components.fullbody.output import write_full_body
 
         full = analyze_full_body(analysis, full_body_map, args.height)
-        written.update(write_full_body(analysis, full, out, args.format))
+    written: dict = {}
+
+    def fill(folder: Path) -> None:
+        written.update(write_analysis(analysis, folder, args.format))
+        if full is not None:
+            written.update(write_full_body(analysis, full, folder, args.format))
+        if args.compare:
+            from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+
+            traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
+            traces += [trace_from_table(table) for table in args.compare]
+            written["compare"] = compare_figure(traces, folder / "compare.png")
+
+    write_result_folder(out, fill, kind="analysis")
+    rec = analysis.reconstruction
+    if full is not None:
         console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
                       f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
-    if args.compare:
-        from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
-
-        traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
-        traces += [trace_from_table(table) for table in args.compare]
-        written["compare"] = compare_figure(traces, out / "compare.png")
-    rec = analysis.reconstruction
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
@@ -276,6 +295,12 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--only-registered", action="store_true",
+                   help="for files from elsewhere: load only registered components and hooks (entry points), "
+                   "never a module:Class the file names (see docs/scenarios.md, trust)")
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
@@ -286,11 +311,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("--profile", action="store_true", help="time each component's steps")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_run)
 
     p = verbs.add_parser("info", help="print the resolved system and its feedback-loop delays")
     p.add_argument("scenario")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_info)
 
     p = verbs.add_parser("validate", help="check an FMU (fmpy validation and our own checks)")
@@ -303,6 +330,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder for OspSystemStructure.xml and the FMUs")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_export)
 
     p = verbs.add_parser("build", help="build the project's FMUs (cached)")
@@ -347,6 +375,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (tcp://host:8786)")
     p.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
     p.add_argument("--quiet", action="store_true")
+    _trust_argument(p)
     p.set_defaults(handler=cmd_sweep)
 
     p = verbs.add_parser("plot", help="redraw a sweep's maps and its comparison with the prediction")
@@ -358,6 +387,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if getattr(args, "only_registered", False):
+        from .trust import ONLY_REGISTERED_ENV
+
+        os.environ[ONLY_REGISTERED_ENV] = "1"  # child processes (workers, a supervised run) inherit it
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
