@@ -67,37 +67,38 @@ class FullBodyModel:
         return FullBodyModel(self.params, self.model, self.model.createData(), self.segment_joint, self.marker_names,
                              self.marker_joint, np.array(local_m, float), self.technical, self.lower, self.upper)
 
+    def __post_init__(self):
+        # Which DOF move each marker (the support of its joint), for the world Jacobian.
+        self._support = np.zeros((len(self.marker_joint), self.model.nv))
+        for k, j in enumerate(self.marker_joint):
+            for i in self.model.supports[int(j)]:
+                if i > 0:
+                    self._support[k, self.model.idx_vs[i]] = 1.0
+        self._joints, self._marker_slot = np.unique(self.marker_joint, return_inverse=True)
+
+    def _positions(self) -> np.ndarray:
+        rotations = np.array([self.data.oMi[int(j)].rotation for j in self._joints])[self._marker_slot]
+        origins = np.array([self.data.oMi[int(j)].translation for j in self._joints])[self._marker_slot]
+        return np.einsum("kij,kj->ki", rotations, self.marker_local_m) + origins
+
     def marker_positions(self, q: np.ndarray) -> np.ndarray:
         """World positions (k, 3) m of the markers at configuration ``q``."""
         pin.forwardKinematics(self.model, self.data, q)
         return self._positions()
 
-    def _positions(self) -> np.ndarray:
-        out = np.empty((len(self.marker_joint), 3))
-        for k, (j, p) in enumerate(zip(self.marker_joint, self.marker_local_m)):
-            oMi = self.data.oMi[int(j)]
-            out[k] = oMi.rotation @ p + oMi.translation
-        return out
-
     def marker_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Marker positions (k, 3) and their Jacobians (k, 3, nv) at ``q``.
 
-        From the joint Jacobians in the world-aligned frame at each joint: the velocity of a
-        point p fixed to joint i is v_i + ω_i × (p − o_i).
+        From Pinocchio's joint Jacobians in the world frame (spatial velocities at the lab
+        origin, one column per DOF): the velocity of a point p moved by DOF i is
+        v_i + ω_i × p, for the DOF in the support of the point's joint.
         """
-        pin.computeJointJacobians(self.model, self.data, q)
+        J = pin.computeJointJacobians(self.model, self.data, q)
         positions = self._positions()
-        jac = np.empty((len(self.marker_joint), 3, self.model.nv))
-        cache: dict[int, np.ndarray] = {}
-        for k, j in enumerate(self.marker_joint):
-            j = int(j)
-            if j not in cache:
-                cache[j] = pin.getJointJacobian(self.model, self.data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            J = cache[j]
-            r = positions[k] - self.data.oMi[j].translation
-            # ω × r = −r × ω: subtract the skew matrix of r times the angular rows
-            jac[k] = J[:3] - np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]) @ J[3:]
-        return positions, jac
+        (vx, vy, vz), (wx, wy, wz) = J[:3], J[3:]  # rows (nv,)
+        px, py, pz = (positions[:, i, None] for i in range(3))  # (k, 1)
+        jac = np.stack([vx + wy * pz - wz * py, vy + wz * px - wx * pz, vz + wx * py - wy * px], axis=1)
+        return positions, jac * self._support[:, None, :]
 
     def joint_positions(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World origin (3,) m of every segment (its proximal joint centre)."""

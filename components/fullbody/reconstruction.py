@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from threadpoolctl import threadpool_limits
 
 from components.body.analysis.markers import MarkerData
 from cosim.errors import ScenarioError
@@ -40,7 +41,7 @@ NEUTRAL_WEIGHT_M_PER_RAD = 0.002
 #: Pull to the previous frame, m per rad (or per m), on every DOF.
 SMOOTHING_WEIGHT = 0.005
 #: A frame's solve stops when no coordinate moves more than this (rad or m).
-STEP_TOLERANCE = 1e-6
+STEP_TOLERANCE = 1e-5
 #: Every how many frames the calibration pass fits.
 CALIBRATION_STRIDE = 5
 #: Scale groups whose median sizes the stature when none is given.
@@ -201,10 +202,13 @@ def _solve_frames(model: FullBodyModel, measured: np.ndarray, frames: np.ndarray
     q = np.empty((len(frames), model.nq))
     nfev = np.empty(len(frames), int)
     previous = q_first
-    for i, f in enumerate(frames):
-        start = previous
-        q[i], nfev[i] = _solve_frame(model, measured[f], use, start, previous, prior_w, 200 if i == 0 else 50)
-        previous = q[i]
+    # 42 x 42 solves: one BLAS thread is faster than several and gives the same bits anywhere
+    with threadpool_limits(1):
+        for i, f in enumerate(frames):
+            # start from the motion extrapolated one frame ahead (fewer iterations than from the last)
+            start = previous if i < 2 else np.clip(2.0 * q[i - 1] - q[i - 2], model.lower, model.upper)
+            q[i], nfev[i] = _solve_frame(model, measured[f], use, start, previous, prior_w, 200 if i == 0 else 50)
+            previous = q[i]
     return q, nfev
 
 

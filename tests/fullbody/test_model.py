@@ -25,7 +25,7 @@ def test_dof_count_mass_and_de_leva_inertias():
     # every massive segment has three positive principal moments obeying the triangle inequality
     for seg in p.segments:
         if seg.mass_kg > 0:
-            i = np.sorted = np.sort(seg.inertia_kgm2)
+            i = np.sort(seg.inertia_kgm2)
             assert i[0] > 0 and i[0] + i[1] >= i[2] * (1 - 1e-9), seg.name
 
 
@@ -96,3 +96,17 @@ def test_reconstruction_recovers_a_known_motion():
     assert max(errors.values()) < 2.0
     assert rec.overall_rms_m < 0.004
     assert np.all(rec.q >= model.lower - 1e-12) and np.all(rec.q <= model.upper + 1e-12)
+
+
+def test_marker_jacobians_are_the_derivatives_of_the_positions():
+    model = build_model(FullBodyParameters.from_subject(70.0, 1.75), load_full_body_map())
+    q = np.random.default_rng(7).uniform(-0.6, 0.6, model.nq)
+    _, jac = model.marker_jacobians(q)
+    eps = 1e-6
+    step = np.eye(model.nq) * eps
+    fd = np.stack([(model.marker_positions(q + step[i]) - model.marker_positions(q - step[i])) / (2 * eps)
+                   for i in range(model.nq)], axis=-1)
+    np.testing.assert_allclose(jac, fd, atol=1e-8)
+    # a marker does not move with the DOF of another limb
+    foot = model.marker_names.index("r_toe")
+    assert not np.any(jac[foot][:, [model.params.joint_names.index(n) for n in ("knee_angle_l", "arm_flex_r")]])
