@@ -52,9 +52,10 @@ def analyze_full_body(analysis: Analysis, marker_map: str | Path | FullBodyMarke
         Stature; default: from the measured segment scales.
     """
     chosen = marker_map if isinstance(marker_map, FullBodyMarkerMap) else load_full_body_map(marker_map)
+    up = int(np.argmax(np.abs(analysis.frame.vertical)))  # the lab axis the 3-R analysis took as up
     model, measured = calibrate(analysis.markers, chosen, analysis.params.mass_kg, height_m,
-                                analysis.params.gravity_m_s2)
-    reconstruction = reconstruct(model, measured)
+                                analysis.params.gravity_m_s2, up)
+    reconstruction = reconstruct(model, measured, analysis.markers.source)
     motion = motion_quantities(model, analysis.markers.time_s, reconstruction.q, analysis.markers.rate_hz,
                                analysis.frame, analysis.options.cutoff_hz, analysis.options.filter_order)
     return FullBodyAnalysis(model, chosen, reconstruction, motion)

@@ -212,22 +212,27 @@ def _solve_frames(model: FullBodyModel, measured: np.ndarray, frames: np.ndarray
     return q, nfev
 
 
-def _initial(model: FullBodyModel, measured: np.ndarray) -> np.ndarray:
-    """A start for the first frame: pelvis from its markers, a solve of the pelvis alone, then all."""
-    frame0 = measured[0]
-    q0 = pelvis_pose(model, frame0)
-    # A seated start (hips and knees bent) converges to the right branch from a bent guess.
-    names = model.params.joint_names
-    for k, n in enumerate(names):
-        if n.startswith("hip_flexion"):
-            q0[k] = np.radians(45.0)
-        elif n.startswith("knee_angle"):
+def _initial(model: FullBodyModel, measured: np.ndarray, source: str) -> np.ndarray:
+    """A start for the first frame: the pelvis placed on its markers, hips and knees half bent.
+
+    The pelvis pose is taken from the first frame that shows three pelvis markers; a bent
+    guess converges to the right branch from a seated start as well as from a standing one.
+    """
+    pelvis = model.segment_joint["pelvis"]
+    rows = model.marker_joint == pelvis
+    seen = np.isfinite(measured[:, rows]).all(axis=2).sum(axis=1) >= 3
+    if not seen.any():
+        raise ScenarioError(source, "markers", "no frame shows three of the pelvis markers "
+                            f"({', '.join(n for n, r in zip(model.marker_names, rows) if r)})")
+    q0 = pelvis_pose(model, measured[int(np.argmax(seen))])
+    for k, n in enumerate(model.params.joint_names):
+        if n.startswith(("hip_flexion", "knee_angle")):
             q0[k] = np.radians(45.0)
     return q0
 
 
 def calibrate(markers: MarkerData, marker_map: FullBodyMarkerMap, mass_kg: float, height_m: float | None = None,
-              gravity_m_s2: float = 9.81) -> tuple[FullBodyModel, np.ndarray]:
+              gravity_m_s2: float = 9.81, vertical_axis: int | None = None) -> tuple[FullBodyModel, np.ndarray]:
     """The subject's model: segment scales from the markers, marker positions calibrated.
 
     Returns
@@ -237,15 +242,15 @@ def calibrate(markers: MarkerData, marker_map: FullBodyMarkerMap, mass_kg: float
         The map's markers from the file (NaN where absent).
     """
     measured = _measured(markers, marker_map)
-    up = markers.vertical_axis
+    up = markers.vertical_axis if vertical_axis is None else vertical_axis
 
     def at(height):
         return lambda scales: FullBodyParameters.from_subject(mass_kg, height, scales, gravity_m_s2)
-    if height_m is None:
-        first = measure_scales(at(REFERENCE_STATURE_M), marker_map, measured, up)
-        known = [first[g] for g in STATURE_GROUPS if g in first]
-        height_m = REFERENCE_STATURE_M * (float(np.median(known)) if known else 1.0)
     try:
+        if height_m is None:
+            first = measure_scales(at(REFERENCE_STATURE_M), marker_map, measured, up)
+            known = [first[g] for g in STATURE_GROUPS if g in first]
+            height_m = REFERENCE_STATURE_M * (float(np.median(known)) if known else 1.0)
         scales = measure_scales(at(height_m), marker_map, measured, up)
         params = FullBodyParameters.from_subject(mass_kg, height_m, scales, gravity_m_s2)
     except ValueError as exc:
@@ -253,10 +258,7 @@ def calibrate(markers: MarkerData, marker_map: FullBodyMarkerMap, mass_kg: float
     model = build_model(params, marker_map, up)
 
     frames = np.arange(0, markers.n_frames, CALIBRATION_STRIDE)
-    try:
-        q_first = _initial(model, measured)
-    except ValueError as exc:
-        raise ScenarioError(markers.source, "markers", f"first frame: {exc}") from None
+    q_first = _initial(model, measured, markers.source)
     q, _ = _solve_frames(model, measured, frames, ~model.technical, q_first)
     local = model.marker_local_m.copy()
     for k in (k for k, m in enumerate(marker_map.markers) if not m.joint_centre):
@@ -272,11 +274,11 @@ def calibrate(markers: MarkerData, marker_map: FullBodyMarkerMap, mass_kg: float
     return model.with_marker_positions(local), measured
 
 
-def reconstruct(model: FullBodyModel, measured: np.ndarray) -> FullBodyReconstruction:
+def reconstruct(model: FullBodyModel, measured: np.ndarray, source: str = "markers") -> FullBodyReconstruction:
     """Least-squares joint trajectories of ``model`` on every frame of ``measured`` (n, k, 3)."""
     frames = np.arange(len(measured))
     q, nfev = _solve_frames(model, measured, frames, np.ones(len(model.marker_names), bool),
-                            _initial(model, measured))
+                            _initial(model, measured, source))
     residual = np.full(measured.shape[:2], np.nan)
     for i in frames:
         pos = model.marker_positions(q[i])

@@ -110,3 +110,30 @@ def test_marker_jacobians_are_the_derivatives_of_the_positions():
     # a marker does not move with the DOF of another limb
     foot = model.marker_names.index("r_toe")
     assert not np.any(jac[foot][:, [model.params.joint_names.index(n) for n in ("knee_angle_l", "arm_flex_r")]])
+
+
+def test_hostile_marker_files():
+    """Missing anatomical markers: one clear error; pelvis unseen at first: the fit starts later."""
+    truth = build_model(FullBodyParameters.from_subject(70.0, 1.75), load_full_body_map())
+    q = np.zeros((40, truth.nq))
+    q[:, 1] = 0.9
+    q[:, truth.params.joint_names.index("knee_angle_r")] = np.linspace(0.2, 0.6, 40)
+    markers = _synthetic_markers(truth, q, noise_m=0.001)
+    keep = [k for k, n in enumerate(markers.names) if n not in ("r_knee", "C7")]
+    lacking = MarkerData("lacking.trc", tuple(markers.names[k] for k in keep), markers.positions_m[:, keep],
+                         markers.rate_hz, 1, markers.time_s)
+    with pytest.raises(ScenarioError) as err:
+        calibrate(lacking, load_full_body_map(), 70.0)
+    assert err.value.source == "lacking.trc" and "r_knee" in err.value.message and "C7" in err.value.message
+    hidden = markers.positions_m.copy()
+    pelvis = [k for k, n in enumerate(markers.names) if n in ("R_HJC", "L_HJC", "r.ASIS", "L.ASIS", "r.PSIS", "L.PSIS")]
+    hidden[:10, pelvis] = np.nan
+    late = MarkerData("late.trc", markers.names, hidden, markers.rate_hz, 1, markers.time_s)
+    model, measured = calibrate(late, load_full_body_map(), 70.0, 1.75)
+    rec = reconstruct(model, measured)
+    knee = rec.q[:, model.params.joint_names.index("knee_angle_r")]
+    assert np.all(np.isfinite(rec.q)) and np.max(np.abs(knee[10:] - q[10:, truth.params.joint_names.index("knee_angle_r")])) < 0.03
+    hidden[:, pelvis] = np.nan
+    with pytest.raises(ScenarioError, match="pelvis markers"):
+        calibrate(MarkerData("blind.trc", markers.names, hidden, markers.rate_hz, 1, markers.time_s),
+                  load_full_body_map(), 70.0, 1.75)
