@@ -217,16 +217,28 @@ def cmd_analyze(args) -> int:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    if args.model != "3r":  # checked before anything is computed or written
+        from components.fullbody.markermap import load_full_body_map
+
+        full_body_map = load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
+    full = None
+    if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
+        from components.fullbody.analysis import analyze_full_body
+        from components.fullbody.output import write_full_body
+
+        full = analyze_full_body(analysis, full_body_map, args.height)
     written: dict = {}
     compared: list[str] = []
 
     def fill(folder: Path) -> None:
         written.update(write_analysis(analysis, folder, args.format))
+        if full is not None:
+            written.update(write_full_body(analysis, full, folder, args.format))
         if args.compare:
             from components.body.analysis.compare import write_comparison
 
@@ -236,6 +248,9 @@ def cmd_analyze(args) -> int:
 
     write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
+    if full is not None:
+        console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
+                      f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
@@ -364,6 +379,10 @@ def parser() -> argparse.ArgumentParser:
                    help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
                    "aligned at seat-off (repeatable)")
     p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
+    p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
+                   help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
+                   "Fig. 4/5 with both models and their differences in summary.json")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)
