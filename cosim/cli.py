@@ -219,30 +219,48 @@ def cmd_analyze(args) -> int:
         raise ScenarioError("--max-gap-frames", str(args.max_gap_frames), "expected a number of frames >= 0")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    if args.model != "3r":  # checked before anything is computed or written
+        from components.fullbody.markermap import load_full_body_map
+
+        full_body_map = load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
+    full = None
+    if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
+        from components.fullbody.analysis import analyze_full_body
+        from components.fullbody.output import write_full_body
+
+        full = analyze_full_body(analysis, full_body_map, args.height)
     written: dict = {}
+    compared: list[str] = []
 
     def fill(folder: Path) -> None:
         written.update(write_analysis(analysis, folder, args.format))
+        if full is not None:
+            written.update(write_full_body(analysis, full, folder, args.format))
         if args.compare:
-            from components.body.analysis.compare import compare_figure, trace_from_analysis, trace_from_table
+            from components.body.analysis.compare import write_comparison
 
-            traces = [trace_from_analysis(analysis, None if args.rise is None else args.rise - 1)]
-            traces += [trace_from_table(table) for table in args.compare]
-            written["compare"] = compare_figure(traces, folder / "compare.png")
+            files, lines = write_comparison(analysis, args.compare, folder, None if args.rise is None else args.rise - 1)
+            written.update(files)
+            compared.extend(lines)
 
     write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
+    if full is not None:
+        console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
+                      f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
         console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
                       f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
-                      + ("" if rise.complete else " (cut by the recording's edge)"))
+                      + ("" if rise.complete else " (cut by the recording's edge: left out of the statistics)"))
+    for line in compared:
+        console.print(f"  compared: {line}")
     console.print(f"results: {out}")
     for name in sorted(written):
         console.print(f"  {written[name].name}")
@@ -371,6 +389,10 @@ def parser() -> argparse.ArgumentParser:
                    help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
                    "aligned at seat-off (repeatable)")
     p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
+    p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
+                   help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
+                   "Fig. 4/5 with both models and their differences in summary.json")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)
