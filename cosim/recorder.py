@@ -96,8 +96,12 @@ def json_safe(value: Any) -> Any:
 
 
 def read_number(value: Any) -> Any:
-    """The inverse of :func:`json_safe` for one value: ``"inf"`` → ``inf``, others unchanged."""
-    if value in ("inf", "-inf", "nan"):
+    """The inverse of :func:`json_safe`: ``"inf"`` → ``inf`` (in dicts and lists too), others unchanged."""
+    if isinstance(value, dict):
+        return {key: read_number(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [read_number(item) for item in value]
+    if isinstance(value, str) and value in ("inf", "-inf", "nan"):
         return float(value)
     return value
 

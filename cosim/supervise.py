@@ -331,6 +331,7 @@ def run_supervised(scenario, base_dir: Path, source: str, out: Path, timeout_s: 
     import pandas as pd
 
     from .outdir import check_out, write_result_folder
+    from .recorder import read_number
     from .run import Result, run_scenario
 
     out = check_out(out)
@@ -351,7 +352,7 @@ def run_supervised(scenario, base_dir: Path, source: str, out: Path, timeout_s: 
                 raise _Failed(outcome["message"], outcome["exit_code"])
             info = json.loads((out / "run.json").read_text())
             summary_file = out / "summary.json"
-            summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
+            summary = read_number(json.loads(summary_file.read_text())) if summary_file.is_file() else {}
             return Result(frame=pd.read_parquet(out / "results.parquet"), info=info, summary=summary, folder=out)
         error, status = _describe(report, scenario, root, timeout_s)
         _write_partial(root, out, scenario, report, error, status, began)
