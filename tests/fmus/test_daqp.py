@@ -77,7 +77,7 @@ def test_forgetting_the_solver_library_fails_the_build_with_a_hint(tmp_path):
     spec = dataclasses.replace(qp_spec(), static_libraries=())
     with pytest.raises(RuntimeError, match="add it to static_libraries"):
         build_fmu(spec, tmp_path)
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] == [".locks"]  # the cache's lock files only
 
 
 def test_fmu_matches_casadi_in_python(qp_fmu, slave_factory):

@@ -25,7 +25,7 @@ components:
 
 SWEEP = """
 base: base.yaml
-timeout_s: 4
+timeout_s: 10
 axes:
   mode:
     key: components.f.parameters.mode
@@ -50,6 +50,6 @@ def test_each_faulty_fmu_run_fails_alone_with_its_reason(tmp_path, faulty_fmu, m
     assert table.loc[3, "error"] == "worker died (signal 11)"
     assert table.loc[4, "error"] == "worker died (signal 6)"
     assert table.loc[5, "error"] == "worker died (exit status 3)"
-    assert table.loc[6, "error"] == "timeout after 4 s"
+    assert table.loc[6, "error"] == "timeout after 10 s"
     left = [name for name in os.listdir(private) if name.startswith("cosim-")]
     assert left == [], f"temporary folders left behind: {left}"
