@@ -225,9 +225,12 @@ def cmd_analyze(args) -> int:
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
-        console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
-                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
-                      + ("" if rise.complete else " (cut by the recording's edge: left out of the statistics)"))
+        if rise.complete:
+            console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
+                          f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
+        else:
+            console.print(f"  rise {k}: seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}); cut by the recording's "
+                          "edge: no onset, standing or duration, left out of the statistics")
     for line in compared:
         console.print(f"  compared: {line}")
     console.print(f"results: {out}")

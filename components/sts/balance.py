@@ -28,6 +28,9 @@ from .signals import Rise
 
 CUTOFF_HZ = 5.0
 ORDER = 6
+#: Fewest plate samples the forwards-backwards filter can pad (scipy's sosfiltfilt needs more
+#: than 3 × (2 × sections + 1)).
+MIN_SAMPLES = 3 * (2 * (ORDER // 2) + 1) + 1
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,8 @@ class WrenchCheck:
 
 
 def check(rise: Rise, plate_period_s: float, plate_wrench: np.ndarray | None = None,
-          model: BodyParameters | None = None, cutoff_hz: float = CUTOFF_HZ, order: int = ORDER) -> WrenchCheck:
+          model: BodyParameters | None = None, cutoff_hz: float = CUTOFF_HZ,
+          order: int = ORDER) -> WrenchCheck | None:
     """Eq. (1) at the plate's rate, both sides processed offline and without lag.
 
     Parameters
@@ -82,11 +86,18 @@ def check(rise: Rise, plate_period_s: float, plate_wrench: np.ndarray | None = N
         body's ground + chair wrench.
     model : BodyParameters, optional
         The analysis model of the subject; default: the simulated body's own parameters.
+
+    Returns
+    -------
+    WrenchCheck, or None when the record is too short for the zero-phase filter's edge
+    padding (``MIN_SAMPLES`` plate samples).
     """
     time = rise.time
     record = float(np.median(np.diff(time)))
     every = max(1, int(round(plate_period_s / record)))
     picked = np.arange(0, len(time), every)
+    if len(picked) < MIN_SAMPLES:
+        return None
     rate = 1.0 / (every * record)
     raw = rise.ground + rise.chair if plate_wrench is None else np.asarray(plate_wrench, float)
     plate = zero_phase_lowpass(raw[picked], rate, cutoff_hz, order)

@@ -44,8 +44,9 @@ def joints(rise: Rise, path: Path, seat_off=None, stand_at=None) -> Path:
 def fig4_wrench(rise: Rise, path: Path, check, plate: dict | None = None, seat_off=None) -> Path:
     """The paper's Fig. 4 as the paper made it: plate against the inertial − gravity wrench.
 
-    ``check`` (:class:`components.sts.balance.WrenchCheck`): the plate at its samples and the
-    wrench from the recorded joint angles, both zero-phase filtered (5 Hz). Thin lines: the
+    ``check`` (:class:`components.sts.balance.WrenchCheck`, None for a record too short to
+    filter): the plate at its samples and the wrench from the recorded joint angles, both
+    zero-phase filtered (5 Hz). Thin lines: the
     body's exact inertial − gravity wrench (moment from the exact rate of angular momentum)
     and the plate component's own causal output, which lags.
     """
@@ -54,9 +55,10 @@ def fig4_wrench(rise: Rise, path: Path, check, plate: dict | None = None, seat_o
     labels = ("R_x (N)", "R_y (N)", "M^O_z (N·m)")
     keys = ("force_x", "force_y", "moment_z_ankle")
     for i, ax in enumerate(axes):
-        ax.plot(check.time, check.plate[:, i], color="k", lw=1.8, label="plate, zero-phase 5 Hz (offline)")
-        ax.plot(check.time, check.motion[:, i], color="tab:red", lw=1.2, ls="--",
-                label="inertial − gravity from the joint angles, zero-phase 5 Hz")
+        if check is not None:
+            ax.plot(check.time, check.plate[:, i], color="k", lw=1.8, label="plate, zero-phase 5 Hz (offline)")
+            ax.plot(check.time, check.motion[:, i], color="tab:red", lw=1.2, ls="--",
+                    label="inertial − gravity from the joint angles, zero-phase 5 Hz")
         ax.plot(rise.time, exact[:, i], color="tab:blue", lw=0.6, label="inertial − gravity, exact (unfiltered)")
         if plate is not None:
             ax.plot(rise.time, plate[keys[i]], color="0.6", lw=0.6, label="plate component output (causal filter, lags)")
@@ -64,8 +66,9 @@ def fig4_wrench(rise: Rise, path: Path, check, plate: dict | None = None, seat_o
         finish_axis(ax, labels[i], legend=False)
     axes[0].legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle(f"Fig. 4 — plate vs. the wrench from the motion (eq. 1): largest difference "
-                 f"{100 * check.force_residual_bw:.2f} % BW, {check.moment_residual_nm:.2f} N·m")
+    fig.suptitle("Fig. 4 — plate vs. the wrench from the motion (eq. 1): " + (
+        f"largest difference {100 * check.force_residual_bw:.2f} % BW, {check.moment_residual_nm:.2f} N·m"
+        if check is not None else "record too short for the offline filter"))
     return save(fig, path)
 
 

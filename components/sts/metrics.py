@@ -201,9 +201,8 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
         summary[f"check_{finding.name}"].update(violated=finding.violated, invalidates=finding.invalidates,
                                                  first_s=finding.first_s, description=finding.text)
     if wrench_check is not None:
-        wrench = wrench_check
-        summary["eq1_force_residual_bw"] = metric(wrench.force_residual_bw, "BW")
-        summary["eq1_moment_residual_nm"] = metric(wrench.moment_residual_nm, "N.m")
+        summary["eq1_force_residual_bw"] = metric(wrench_check.force_residual_bw, "BW")
+        summary["eq1_moment_residual_nm"] = metric(wrench_check.moment_residual_nm, "N.m")
     if controller:
         if "qp_failures" in controller:
             summary["qp_failures"] = metric(int(np.max(controller["qp_failures"])))

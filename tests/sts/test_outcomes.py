@@ -130,3 +130,11 @@ def test_the_first_torque_holds_the_seated_body_without_a_jolt(nominal):
     step = np.abs(np.diff(ground[:20], axis=0)).max(axis=0)
     print(f"largest ground wrench change per 1 ms over the first 20 ms: {np.round(step, 2)}")
     assert step[0] < 0.01 * weight and step[1] < 0.01 * weight and step[2] < 5.0
+
+
+def test_a_run_too_short_for_the_offline_filter_still_gets_its_report(tmp_path):
+    scenario, base = load_scenario(SCENARIOS / "sts_nominal.yaml", {"duration_s": 0.1})
+    result = run_scenario(scenario, base, "sts_nominal", tmp_path / "out")
+    assert result.summary["outcome"]["value"] == "stayed_seated"
+    assert "eq1_force_residual_bw" not in result.summary
+    assert (tmp_path / "out" / "report.html").is_file() and (tmp_path / "out" / "fig4_wrench.png").is_file()
