@@ -1,12 +1,17 @@
 """Eq. (1) checked as the paper checked it: the plate against the motion, processed offline.
 
 The plate side is the wrench the transducer sees (ground + chair, the plate component's
-inputs when recorded, else the body's contact wrenches) at the plate's sample times, low-pass
-filtered without lag (6th-order 5 Hz Butterworth, forwards and backwards). The motion side
+inputs when recorded, else the body's contact wrenches) at the record's samples, as a plate
+sampled that fast would read it, low-pass filtered without lag (6th-order 5 Hz Butterworth,
+forwards and backwards). Sampling at the plate component's own rate (100 Hz in the scenarios)
+without its anti-alias filter would fold fast contact vibrations into the band: feet that
+slide on their heel and toe contacts read 17 % BW off at 100 Hz and 0.9 % at 1 kHz. The motion side
 uses nothing but the recorded joint angles at the same times: filtered the same way,
 differentiated twice, then turned into the inertial − gravity wrench at O by an analysis model
 (:func:`components.body.analysis.dynamics.motion_quantities`) of a given mass and segment
-geometry. The two share no computation: an analysis model with the wrong mass or CoM, a
+geometry (with feet that can slide and tip, the shank's angle to the ground and the foot's
+slide are used, as markers on shank and ankle would measure them). The two share no
+computation: an analysis model with the wrong mass or CoM, a
 plate that reads wrongly, or joint accelerations inconsistent with the angles all show up in
 the residual (with welded feet the body's ground wrench is its momentum balance at its own
 accelerations; the check then tests those against the angles; with contact feet it is the
@@ -22,7 +27,7 @@ import numpy as np
 from components.body.analysis.dynamics import motion_quantities
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
-from components.forceplate.offline import zero_phase_lowpass
+from components.forceplate.offline import process_motion_recording, zero_phase_lowpass
 
 from .signals import Rise
 
@@ -35,7 +40,7 @@ MIN_SAMPLES = 3 * (2 * (ORDER // 2) + 1) + 1
 
 @dataclass(frozen=True)
 class WrenchCheck:
-    """Both sides of eq. (1) at the plate's samples and their difference.
+    """Both sides of eq. (1) at the record's samples and their difference.
 
     Attributes
     ----------
@@ -70,17 +75,14 @@ class WrenchCheck:
         return self.moment_residual_nm / (self.weight_n * self.height_m)
 
 
-def check(rise: Rise, plate_period_s: float, plate_wrench: np.ndarray | None = None,
+def check(rise: Rise, plate_wrench: np.ndarray | None = None,
           model: BodyParameters | None = None, cutoff_hz: float = CUTOFF_HZ,
           order: int = ORDER) -> WrenchCheck | None:
-    """Eq. (1) at the plate's rate, both sides processed offline and without lag.
+    """Eq. (1) at the record's rate, both sides processed offline and without lag.
 
     Parameters
     ----------
     rise : Rise
-    plate_period_s : float
-        Sample period of the plate (the record is taken at its multiples; a record slower than
-        the plate is used at its own rate).
     plate_wrench : (n, 3) N, N, N.m, optional
         What the plate's transducer saw at each record sample (ground + chair); default: the
         body's ground + chair wrench.
@@ -90,17 +92,28 @@ def check(rise: Rise, plate_period_s: float, plate_wrench: np.ndarray | None = N
     Returns
     -------
     WrenchCheck, or None when the record is too short for the zero-phase filter's edge
-    padding (``MIN_SAMPLES`` plate samples).
+    padding (``MIN_SAMPLES`` samples).
     """
     time = rise.time
-    record = float(np.median(np.diff(time)))
-    every = max(1, int(round(plate_period_s / record)))
-    picked = np.arange(0, len(time), every)
-    if len(picked) < MIN_SAMPLES:
+    if len(time) < MIN_SAMPLES:
         return None
-    rate = 1.0 / (every * record)
+    picked = np.arange(len(time))
+    rate = 1.0 / float(np.median(np.diff(time)))
     raw = rise.ground + rise.chair if plate_wrench is None else np.asarray(plate_wrench, float)
     plate = zero_phase_lowpass(raw[picked], rate, cutoff_hz, order)
     params = rise.params if model is None else model
-    motion = motion_quantities(SymbolicBody(params), time[picked], rise.q[picked], rate, cutoff_hz, order).wrench
+    q = rise.q[picked].copy()
+    moving_feet = not rise.welded_feet and rise.shank_angle is not None and rise.foot_x is not None
+    if moving_feet:
+        q[:, 0] = rise.shank_angle[picked]  # what markers on the shank measure: its angle to the ground
+    quantities = motion_quantities(SymbolicBody(params), time[picked], q, rate, cutoff_hz, order)
+    motion = quantities.wrench.copy()
+    if moving_feet:
+        # The whole body above the ankle slides with the foot by x_f (measured, as a marker on
+        # the ankle would): R_x gains m ẍ_f and the moment at O m (x_f (a_y + g) − y_G ẍ_f).
+        x_f, _, a_f = process_motion_recording(rise.foot_x[picked, None], rate, cutoff_hz, order)
+        m, g = params.mass_kg, params.gravity_m_s2
+        motion[:, 0] += m * a_f[:, 0]
+        motion[:, 2] += m * (x_f[:, 0] * (quantities.com_acceleration_m_s2[:, 1] + g)
+                             - quantities.com_m[:, 1] * a_f[:, 0])
     return WrenchCheck(time[picked], plate, motion, rise.weight_n, rise.params.height_m)

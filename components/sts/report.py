@@ -94,13 +94,9 @@ def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]
     inputs = _outputs(frame, "plate", PLATE_INPUTS)
     plate_input = None if inputs is None else np.column_stack(
         [inputs[f"ground_{c}"] + inputs[f"chair_{c}"] for c in ("fx", "fy", "mz")])
-    period = info.get("components", {}).get("plate", {}).get("period_s")
-    if period is None:
-        period = _component(info, "plate").get("period_s")
     setting = validity.Setting.from_parameters(body_settings(info), foot_model, torque_limits(info))
-    # Without a plate, eq. (1) is checked on the body's contact wrench at the record's rate.
-    check = balance.check(rise, period if plate is not None and period else float(np.median(np.diff(rise.time))),
-                          plate_input)
+    # Without a plate's inputs, eq. (1) is checked on the body's contact wrench.
+    check = balance.check(rise, plate_input)
     summary = compute(rise, plate, _outputs(frame, "controller"), setting, check)
     return summary, rise, plate, check
 

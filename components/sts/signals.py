@@ -26,6 +26,8 @@ class Rise:
         The feet are fixed to the ground (else they may tip and slide: ``contact``).
     foot_x : (n,) m or None
         How far the foot has slid from its start (0 with welded feet), when recorded.
+    shank_angle : (n,) rad or None
+        The shank's angle to the ground (``q_ankle`` plus the foot's pitch), when recorded.
     com, com_v, com_a : (n, 2) m, m/s, m/s2
     angular_momentum : (n,) kg.m2/s
         About the CoM.
@@ -55,6 +57,7 @@ class Rise:
     ddq: np.ndarray | None = None
     welded_feet: bool = True
     foot_x: np.ndarray | None = None
+    shank_angle: np.ndarray | None = None
     chair_normal: np.ndarray | None = None
     chair_tangential: np.ndarray | None = None
 
@@ -85,6 +88,7 @@ class Rise:
             ddq=np.column_stack([col(n) for n in ddq_names]) if has(*ddq_names) else None,
             welded_feet=foot_model == "welded",
             foot_x=col("foot_x") if has("foot_x") else None,
+            shank_angle=col("shank_angle") if has("shank_angle") else None,
             chair_normal=col("chair_normal_force") if has("chair_normal_force") else None,
             chair_tangential=col("chair_tangential_force") if has("chair_tangential_force") else None,
         )

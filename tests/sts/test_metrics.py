@@ -94,12 +94,12 @@ def test_events_are_found_where_they_were_put(synthetic):
 
 def test_eq1_offline_check_passes_a_consistent_recording_and_fails_a_wrong_mass(synthetic):
     """Plate (ground + chair) against the wrench from the angles alone, both zero-phase
-    filtered at 100 Hz: small for the right body, the mass error itself for a 5 % heavier model."""
+    filtered at the record's 1 kHz: small for the right body, the mass error itself for a 5 % heavier model."""
     from components.sts.balance import check
 
     rise, params, _ = synthetic
-    right = check(rise, 0.01)
-    wrong = check(rise, 0.01, model=BodyParameters.from_subject(1.05 * params.mass_kg, params.height_m))
+    right = check(rise)
+    wrong = check(rise, model=BodyParameters.from_subject(1.05 * params.mass_kg, params.height_m))
     print(f"eq. (1) residual: {100 * right.force_residual_bw:.3f} % BW, {right.moment_residual_nm:.3f} N.m; "
           f"5 % mass error: {100 * wrong.force_residual_bw:.2f} % BW")
     assert right.force_residual_bw < 0.02

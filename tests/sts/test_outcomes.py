@@ -103,11 +103,11 @@ def test_eq1_offline_check_passes_the_nominal_and_fails_wrong_analysis_models(no
     rise = Rise.from_frame(nominal.frame, body_parameters(nominal.info))
     frame = nominal.frame
     plate_input = np.column_stack([frame[f"plate.ground_{c}"] + frame[f"plate.chair_{c}"] for c in ("fx", "fy", "mz")])
-    right = balance.check(rise, 0.01, plate_input)
+    right = balance.check(rise, plate_input)
     params = rise.params
-    heavier = balance.check(rise, 0.01, plate_input, BodyParameters.from_subject(1.05 * params.mass_kg, params.height_m))
+    heavier = balance.check(rise, plate_input, BodyParameters.from_subject(1.05 * params.mass_kg, params.height_m))
     hat = dataclasses.replace(params.hat, com_from_proximal_m=params.hat.com_from_proximal_m + 0.05)
-    shifted = balance.check(rise, 0.01, plate_input, dataclasses.replace(params, hat=hat))
+    shifted = balance.check(rise, plate_input, dataclasses.replace(params, hat=hat))
     print(f"eq. (1) nominal: {100 * right.force_residual_bw:.3f} % BW, {right.moment_residual_nm:.2f} N.m; "
           f"5 % heavier model: {100 * heavier.force_residual_bw:.2f} % BW; HAT CoM 5 cm further: "
           f"{100 * shifted.force_residual_bw:.3f} % BW, {shifted.moment_residual_nm:.2f} N.m")
@@ -133,8 +133,19 @@ def test_the_first_torque_holds_the_seated_body_without_a_jolt(nominal):
 
 
 def test_a_run_too_short_for_the_offline_filter_still_gets_its_report(tmp_path):
-    scenario, base = load_scenario(SCENARIOS / "sts_nominal.yaml", {"duration_s": 0.1})
+    scenario, base = load_scenario(SCENARIOS / "sts_nominal.yaml", {"duration_s": 0.015})  # 16 samples
     result = run_scenario(scenario, base, "sts_nominal", tmp_path / "out")
     assert result.summary["outcome"]["value"] == "stayed_seated"
     assert "eq1_force_residual_bw" not in result.summary
     assert (tmp_path / "out" / "report.html").is_file() and (tmp_path / "out" / "fig4_wrench.png").is_file()
+
+
+def test_eq1_holds_on_feet_that_slide_when_the_check_sees_the_slide():
+    """Contact feet slide and rock on their heel and toe pads: the motion side uses the shank's
+    angle to the ground and the foot's slide (as markers would) and the check still passes."""
+    scenario, base = load_scenario(SCENARIOS / "sts_contact.yaml", {})
+    result = run_scenario(scenario, base, "sts_contact")
+    summary = summarize(result, None)
+    print(f"contact feet: eq. (1) {100 * summary['eq1_force_residual_bw']['value']:.2f} % BW, "
+          f"{summary['eq1_moment_residual_nm']['value']:.2f} N.m; outcome {summary['outcome']['value']}")
+    assert summary["eq1_force_residual_bw"]["value"] <= 0.02

@@ -58,9 +58,23 @@ class MotionQuantities:
         return self.q.sum(axis=1)
 
 
+def _over_samples(function, *columns: np.ndarray) -> np.ndarray:
+    """``function`` (a CasADi Function of per-sample vectors) on every row of ``columns``.
+
+    Returns (n, rows, cols) for a matrix output, (n, rows) for a vector, (n,) for a scalar.
+    """
+    n = len(columns[0])
+    out = np.array(function.map(n)(*[np.asarray(c, float).T for c in columns]))
+    rows, cols = function.size1_out(0), function.size2_out(0)
+    blocks = out.reshape(rows, n, cols).transpose(1, 0, 2)
+    return blocks[:, 0, 0] if rows == cols == 1 else (blocks[:, :, 0] if cols == 1 else blocks)
+
+
 def inverse_dynamics(body: SymbolicBody, time_s: np.ndarray, q: np.ndarray, dq: np.ndarray,
                      ddq: np.ndarray) -> MotionQuantities:
     """Model quantities of a motion given with its derivatives (no filtering).
+
+    Every sample at once through the model's CasADi functions (``Function.map``).
 
     Parameters
     ----------
@@ -68,25 +82,21 @@ def inverse_dynamics(body: SymbolicBody, time_s: np.ndarray, q: np.ndarray, dq: 
     time_s : (n,) s
     q, dq, ddq : (n, 3) rad, rad/s, rad/s2
     """
-    n = len(q)
-    com = np.empty((n, 2))
-    com_v = np.empty((n, 2))
-    com_a = np.empty((n, 2))
-    momentum = np.empty(n)
-    wrench = np.empty((n, 3))
-    head = np.empty((n, 2))
-    hip = np.empty((n, 2))
-    for i in range(n):
-        com[i] = body.position("com", q[i])
-        jac = body.jacobian("com", q[i])
-        com_v[i] = jac @ dq[i]
-        com_a[i] = jac @ ddq[i] + body.drift("com", q[i], dq[i])
-        momentum[i] = body.centroidal_momentum(q[i], dq[i])
-        # With no chair force, the "ground wrench" of the model is the whole inertial −
-        # gravity wrench: the force the plate under subject and chair reads.
-        wrench[i] = body.ground_wrench(q[i], dq[i], ddq[i])
-        head[i] = body.position("head", q[i])
-        hip[i] = body.position("hip", q[i])
+    q, dq, ddq = (np.asarray(v, float) for v in (q, dq, ddq))
+    com_point = body.points["com"]
+    com = _over_samples(com_point.value, q)
+    jac = _over_samples(com_point.jacobian, q)
+    com_v = np.einsum("nij,nj->ni", jac, dq)
+    com_a = np.einsum("nij,nj->ni", jac, ddq) + _over_samples(com_point.drift, q, dq)
+    momentum = _over_samples(body.angular_momentum.value, q, dq)
+    # With no chair force, the "ground wrench" of the model is the whole inertial − gravity
+    # wrench: the force the plate under subject and chair reads (SymbolicBody.ground_wrench).
+    origin = body.momentum_at_origin
+    rate = np.einsum("nij,nj->ni", _over_samples(origin.jacobian, q), ddq) + _over_samples(origin.drift, q, dq)
+    m, g = body.total_mass_kg, body.params.gravity_m_s2
+    wrench = rate - np.column_stack([np.zeros(len(q)), np.full(len(q), -m * g), -m * g * com[:, 0]])
+    head = _over_samples(body.points["head"].value, q)
+    hip = _over_samples(body.points["hip"].value, q)
     return MotionQuantities(np.asarray(time_s, float), q, dq, ddq, com, com_v, com_a, momentum, wrench, head, hip)
 
 
