@@ -33,6 +33,8 @@ from .signals import Rise
 
 CUTOFF_HZ = 5.0
 ORDER = 6
+#: Left out of the residuals at either end of the record, s (see :attr:`WrenchCheck.judged`).
+EDGE_S = 0.25
 #: Fewest plate samples the forwards-backwards filter can pad (scipy's sosfiltfilt needs more
 #: than 3 × (2 × sections + 1)).
 MIN_SAMPLES = 3 * (2 * (ORDER // 2) + 1) + 1
@@ -60,14 +62,26 @@ class WrenchCheck:
     height_m: float
 
     @property
+    def judged(self) -> np.ndarray:
+        """(k,) bool: the samples the residuals are taken over, all but ``EDGE_S`` at either end.
+
+        There the forwards-backwards filter runs out of data on one side, and a record that
+        ends while the body still moves (a run cut by its duration) differs by the filters'
+        edge transients, not by physics. A record shorter than three edges is judged whole.
+        """
+        t = self.time
+        inner = (t >= t[0] + EDGE_S) & (t <= t[-1] - EDGE_S)
+        return inner if t[-1] - t[0] > 3 * EDGE_S else np.ones_like(inner)
+
+    @property
     def force_residual_bw(self) -> float:
-        """Largest force difference (either axis) over the record, body weights."""
-        return float(np.max(np.abs(self.plate[:, :2] - self.motion[:, :2]))) / self.weight_n
+        """Largest force difference (either axis) over :attr:`judged`, body weights."""
+        return float(np.max(np.abs(self.plate[self.judged, :2] - self.motion[self.judged, :2]))) / self.weight_n
 
     @property
     def moment_residual_nm(self) -> float:
-        """Largest moment difference at O over the record, N·m."""
-        return float(np.max(np.abs(self.plate[:, 2] - self.motion[:, 2])))
+        """Largest moment difference at O over :attr:`judged`, N·m."""
+        return float(np.max(np.abs(self.plate[self.judged, 2] - self.motion[self.judged, 2])))
 
     @property
     def moment_residual_bwh(self) -> float:

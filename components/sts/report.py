@@ -29,8 +29,8 @@ CAPTIONS = {
               "standing (dotted).",
     "fig4_wrench": "Paper Fig. 4: the wrench under chair and feet as a plate measures it (processed offline, "
                    "zero-phase 5 Hz) against the inertial − gravity wrench computed from the joint angles alone "
-                   "(filtered and differentiated the same way); thin: the exact wrench and the plate component's "
-                   "causal output.",
+                   "(filtered and differentiated the same way), at the record's rate; the residual leaves out 0.25 s at "
+                   "either end; thin: the exact wrench and the plate component's causal output.",
     "fig5_angular_momentum": "Paper Fig. 5: angular momentum about the whole-body centre of mass.",
     "cop": "Centre of pressure of the feet and ZMP from seat-off on, against the base of support; x from the "
            "ankle's projection on the floor, forward positive.",
