@@ -1,7 +1,8 @@
 """The ``cosim`` command: each verb maps to one library function.
 
-Exit codes: 0 success, 1 a run or build failed, 2 bad input (scenario, FMU, arguments).
-Errors are printed as one line on stderr, never as a traceback.
+Exit codes: 0 success, 1 a run or build failed, 2 bad input (scenario, FMU, arguments),
+3 a component crashed (a fatal signal or an exit inside an FMU), 4 a run timed out,
+130 interrupted (Ctrl-C). Errors are printed as one line on stderr, never as a traceback.
 """
 
 from __future__ import annotations
@@ -39,20 +40,33 @@ def cmd_run(args) -> int:
 
     from .run import run_scenario
     from .scenario import load_scenario
+    from .supervise import run_supervised
 
     console = _console(args.quiet)
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
     name = scenario.name or Path(args.scenario).stem
     out = Path(args.out) if args.out else Path("results") / name
+    timeout = args.timeout if args.timeout is not None else scenario.timeout_s
+    if timeout is not None and not (0 < timeout < float("inf")):
+        raise ScenarioError("--timeout", str(timeout), "expected a positive number of seconds")
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                TextColumn("t={task.fields[t]:.3f} s"), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True, disable=args.quiet) as bar:
-        task = bar.add_task(name, total=1.0, t=scenario.start_s)
+    bar = Progress(*columns, console=console, transient=True, disable=args.quiet)
+    task = bar.add_task(name, total=1.0, t=scenario.start_s)
 
-        def progress(n: int, total: int) -> None:
-            bar.update(task, completed=n / max(total, 1), t=scenario.start_s + n * scenario.step_s)
+    def progress(n: int, total: int) -> None:
+        bar.update(task, completed=n / max(total, 1), t=scenario.start_s + n * scenario.step_s)
 
-        result = run_scenario(scenario, base_dir, args.scenario, out, progress, profile=args.profile)
+    try:
+        if args.in_process:
+            with bar:
+                result = run_scenario(scenario, base_dir, args.scenario, out, progress, profile=args.profile)
+        else:
+            # the bar's thread starts after the fork: the child inherits no lock it holds
+            result = run_supervised(scenario, base_dir, args.scenario, out, timeout, progress,
+                                    profile=args.profile, started=bar.start)
+    finally:
+        bar.stop()
     info = result.info
     console.print(
         f"[green]complete[/]: {scenario.duration_s:g} s simulated in {info['stepping_s']:.2f} s "
@@ -144,7 +158,7 @@ def cmd_validate(args) -> int:
     for problem in problems:
         print(f"{args.fmu}: {problem}", file=sys.stderr)
     if problems:
-        return 1
+        return 2
     console.print(f"{args.fmu}: valid")
     return 0
 
@@ -203,16 +217,28 @@ def cmd_analyze(args) -> int:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
+    if args.model != "3r":  # checked before anything is computed or written
+        from components.fullbody.markermap import load_full_body_map
+
+        full_body_map = load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
     except ValueError as exc:  # body parameters out of range (mass, height)
         raise ScenarioError(args.markers, "subject", str(exc)) from None
+    full = None
+    if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
+        from components.fullbody.analysis import analyze_full_body
+        from components.fullbody.output import write_full_body
+
+        full = analyze_full_body(analysis, full_body_map, args.height)
     written: dict = {}
     compared: list[str] = []
 
     def fill(folder: Path) -> None:
         written.update(write_analysis(analysis, folder, args.format))
+        if full is not None:
+            written.update(write_full_body(analysis, full, folder, args.format))
         if args.compare:
             from components.body.analysis.compare import write_comparison
 
@@ -222,6 +248,9 @@ def cmd_analyze(args) -> int:
 
     write_result_folder(out, fill, kind="analysis")
     rec = analysis.reconstruction
+    if full is not None:
+        console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
+                      f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
@@ -302,6 +331,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("--profile", action="store_true", help="time each component's steps")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="wall-clock limit of the run (default: the scenario's timeout_s, or none)")
+    p.add_argument("--in-process", action="store_true",
+                   help="step the components in this process (no crash isolation, no timeout; for trusted FMUs)")
     _trust_argument(p)
     p.set_defaults(handler=cmd_run)
 
@@ -349,6 +382,10 @@ def parser() -> argparse.ArgumentParser:
                    help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
                    "aligned at seat-off (repeatable)")
     p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
+    p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
+                   help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
+                   "Fig. 4/5 with both models and their differences in summary.json")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

@@ -30,6 +30,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from components.body.actuators import TorqueGenerators
 from components.body.anthropometrics import BodyParameters, knee_height_m, seated_posture, seated_posture_from_feet
 from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
 from components.body.output_function import LOADED_FRACTION as _LOADED_FRACTION
@@ -37,7 +38,8 @@ from components.body.output_function import OutputFunction
 from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
 
 _POSITIVE = ("mass_kg", "height_m", "seat_height_m", "seat_stiffness_n_m", "ground_stiffness_n_m",
-             "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad")
+             "impact_velocity_m_s", "friction_velocity_m_s", "ground_friction_velocity_m_s", "limit_stiffness_nm_rad",
+             "strength", "activation_time_s", "deactivation_time_s")
 _NON_NEGATIVE = ("seat_height_knee_fraction", "seat_depth_m", "friction_coefficient", "ground_friction_coefficient", "limit_damping_nms_rad", "gravity_m_s2")
 _UNIT_INTERVAL = ("seat_restitution", "ground_restitution")
 
@@ -123,6 +125,10 @@ class BodyPlant:
     table : {"de_leva", "winter"}
     start_time : float
         s.
+    actuator : {"ideal", "generators"}
+        ``ideal``: the torque inputs are applied as they are; ``generators``: they are
+        requests to the torque generators of :mod:`components.body.actuators` (angle- and
+        velocity-dependent strength, activation dynamics), which saturate and lag them.
 
     Attributes
     ----------
@@ -137,7 +143,7 @@ class BodyPlant:
 
     def __init__(self, parameters: Mapping[str, float | int | bool] = {}, foot_model: str = "welded",
                  integrator: str = "rk4", internal_step_s: float | None = None, table: str = "de_leva",
-                 start_time: float = 0.0):
+                 start_time: float = 0.0, actuator: str = "ideal"):
         values = self.parameters = resolve_parameters(parameters)
         self.params = params = subject_of(values, table)
         values["seat_height_m"] = resolved_seat_height_m(params, values)
@@ -161,9 +167,19 @@ class BodyPlant:
             q0 = np.array([values["q_ankle_start"], values["q_knee_start"], values["q_hip_start"]])
         self.body.initialize(q0, static=values["start_at_rest"], start_time=start_time)
         self._weight = params.total_mass_kg * params.gravity_m_s2
-        self.output_function = OutputFunction(self.body)
-        self._read_raw_state = self.body.state_reader(self.output_function.raw)
-        self.outputs = self.output_function.outputs
+        try:
+            self.actuator = TorqueGenerators(actuator, values["strength"], params.total_mass_kg, params.height_m,
+                                             params.gravity_m_s2, values["activation_time_s"],
+                                             values["deactivation_time_s"])
+        except ValueError as error:
+            raise ValueError(str(error)) from None
+        z0, dz0 = self.body.state()[:2]
+        self.actuator.start(self.body.static_torques, z0[-3:], dz0[-3:])
+        self.output_function = function = OutputFunction(self.body, self.actuator)
+        function.request[:] = function.applied[:] = self.body.static_torques
+        function.activation[:] = self.actuator.activation
+        self._read_raw_state = self.body.state_reader(function.exudyn_raw)
+        self.outputs = function.outputs
         self.reference_outputs = False
         self.update_outputs()
 
@@ -177,9 +193,19 @@ class BodyPlant:
         return self.body.time
 
     def step(self, tau: np.ndarray, end_time: float) -> None:
-        """Hold the joint torques ``tau`` (3,) N m and integrate to ``end_time`` s."""
-        self.body.set_torques(tau)
+        """Hold the joint torque request ``tau`` (3,) N m and integrate to ``end_time`` s.
+
+        The actuator turns the request into the torque applied over the step (the request
+        itself for the ideal actuator), from the joint state at its start.
+        """
+        function = self.output_function
+        outputs = self.outputs
+        applied = self.actuator.step(tau, outputs[0:3], outputs[3:6], end_time - self.body.time)
+        function.request[:] = tau
+        self.body.set_torques(applied)
         self.body.advance_to(end_time)
+        function.applied[:] = applied
+        function.activation[:] = self.actuator.activation
         self.update_outputs()
 
     def inertial_minus_gravity_wrench(self, motion) -> tuple[float, float, float]:
@@ -216,6 +242,22 @@ class BodyPlant:
         bad = [n for n, v in zip(OUTPUT_NAMES, self.outputs) if not math.isfinite(v)]
         raise FloatingPointError(f"body outputs not finite at t={self.time:.6f} s: {', '.join(bad)}")
 
+    def _actuator_outputs_reference(self, q: np.ndarray, dq: np.ndarray) -> list[float]:
+        """Applied torque, signed activation and margin per joint, with NumPy."""
+        from components.body import actuators
+
+        function = self.output_function
+        request, applied, activation = function.request, function.applied, function.activation
+        e, f = (np.asarray(v).ravel() for v in actuators.envelope_function(self.actuator.group)(
+            q, dq, self.actuator.scale))
+        t = actuators.SIGNS * request
+        demand = np.abs(t) / np.maximum(np.where(t < 0.0, e, f), actuators.MIN_LIMIT_NM)
+        if self.actuator.kind == "ideal":
+            signed = np.sign(request) * demand
+        else:
+            signed = actuators.SIGNS * (activation[1::2] - activation[0::2])
+        return [*applied, *signed, *(1.0 - demand)]
+
     def update_outputs_reference(self) -> None:
         """:meth:`update_outputs` quantity by quantity, with the NumPy kinematics."""
         body = self.body
@@ -226,21 +268,31 @@ class BodyPlant:
         motion = chain.motion(z, dz, ddz, frames)
         head_point = body.head_point
         head = chain.point_from(frames[head_point.body], head_point.local_m)
-        chair = (0.0, 0.0, 0.0)
+        def wrench(name):
+            """Force and moment at O of contact ``name`` with its hard stops, and the stops' normal force."""
+            (fx, fy), (px, py) = body.contact_force(name)
+            total, stop_normal = [fx, fy, px * fy - py * fx], 0.0
+            for stop in body.stops_of(name):
+                (sx, sy), (qx, qy) = body.contact_force(stop)
+                total = [total[0] + sx, total[1] + sy, total[2] + (qx * sy - qy * sx)]
+                stop_normal += float(sy)
+            return tuple(float(v) for v in total), stop_normal
+
+        chair, seat_stop = (0.0, 0.0, 0.0), 0.0
         if body.has_seat:
-            (fx, fy), (px, py) = body.contact_force("seat")
-            chair = (float(fx), float(fy), float(px * fy - py * fx))
+            chair, seat_stop = wrench("seat")
         total = self.inertial_minus_gravity_wrench(motion)
         if body.foot_model == "welded":
             ground = (total[0] - chair[0], total[1] - chair[1], total[2] - chair[2])
-            feet = [z[-3], dz[-3], 0.0, 0.0, 0.0, 0.0]
+            feet, foot_stop = [z[-3], dz[-3], 0.0, 0.0, 0.0, 0.0], 0.0
         else:
-            gx = gy = gm = 0.0
+            gx = gy = gm = foot_stop = 0.0
             normals = []
             for name in ("heel", "toe"):
-                (fx, fy), (px, py) = body.contact_force(name)
-                gx, gy, gm = gx + fx, gy + fy, gm + px * fy - py * fx
-                normals.append(float(fy))
+                (fx, fy, mz), stop_normal = wrench(name)
+                gx, gy, gm = gx + fx, gy + fy, gm + mz
+                normals.append(fy)
+                foot_stop += stop_normal
             ground = (float(gx), float(gy), float(gm))
             feet = [z[2] + z[-3], dz[2] + dz[-3], z[2], z[0], *normals]
         seated = chair[1] > 0.0
@@ -249,7 +301,8 @@ class BodyPlant:
         values = [*z[-3:], *dz[-3:], *ddz[-3:], *motion.com, *motion.com_velocity, *motion.com_acceleration,
                   motion.angular_momentum_com, head[0], head[1], chair[1], chair[0], 1.0 if seated else 0.0,
                   *chair, *ground, ground[2] / ground[1] if valid else 0.0, 1.0 if valid else 0.0,
-                  total[2] / total[1] if valid else 0.0, *feet]
+                  total[2] / total[1] if valid else 0.0, *feet, seat_stop, foot_stop,
+                  *self._actuator_outputs_reference(z[-3:], dz[-3:])]
         out = self.outputs
         out[:] = values
         if not np.isfinite(out).all():
