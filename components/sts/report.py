@@ -169,9 +169,11 @@ def _setup_rows(info: dict) -> list[tuple[str, str]]:
     rows = [
         ("subject", f"{body['mass_kg']:g} kg, {body['height_m']:g} m ({body_options.get('table', 'de_leva')} table); "
                     f"shank {params.shank.length_m:.3f} m, thigh {params.thigh.length_m:.3f} m, HAT {params.hat.length_m:.3f} m"),
-        ("chair", f"seat at {body['seat_height_m']:g} m, contact {'on' if body['seat_contact'] else 'off'}, "
+        ("chair", f"seat at {body['seat_height_m']:.3g} m, contact {'on' if body['seat_contact'] else 'off'}, "
                   f"friction {body['friction_coefficient']:g}; start seated: {body['start_seated']}, "
-                  f"trunk {body['trunk_angle_rad']:g} rad, knee {body['knee_angle_rad']:g} rad"),
+                  f"trunk {body['trunk_angle_rad']:g} rad, "
+                  + (f"knee {body['knee_angle_rad']:g} rad" if body.get("knee_angle_rad") else
+                     f"ankles {body.get('ankle_behind_knee_m', 0.0):g} m behind the knees")),
         ("feet", f"{body_options.get('foot_model', 'welded')}, heel {params.heel_x_m:.3f} m to toe {params.toe_x_m:.3f} m "
                  f"from the ankle, ground friction {body['ground_friction_coefficient']:g}"),
         ("controller", f"{controller.get('fmu') or controller.get('native')}, period {controller.get('period_s')} s; "
