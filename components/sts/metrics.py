@@ -10,7 +10,8 @@ Definitions (Schenkman et al., 1990, for the phases):
   0.05 m/s, held for 0.5 s; **time to stand** is when that starts, measured from onset;
 - phases: *flexion-momentum* onset → seat-off; *momentum transfer* seat-off → maximal ankle
   dorsiflexion; *extension* maximal dorsiflexion → stood up;
-- torques are reported **per leg** (the model lumps both legs) and per kg of body mass;
+- torques are what acted on the joints (the body's actuator output when recorded, else the
+  request), reported **per leg** (the model lumps both legs) and per kg of body mass;
   extensor senses: knee τ < 0, hip τ > 0, ankle plantar-flexor τ > 0 (docs/conventions.md).
 """
 
@@ -159,9 +160,10 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
             max_dorsiflexion_at = float(t[window][np.argmin(rise.q[window, 0])])
 
     per_leg = 2.0 * mass
-    knee_ext = float(np.max(-rise.tau[:, 1])) / per_leg
-    hip_ext = float(np.max(rise.tau[:, 2])) / per_leg
-    ankle_pf = float(np.max(rise.tau[:, 0])) / per_leg
+    torque = rise.applied_torque
+    knee_ext = float(np.max(-torque[:, 1])) / per_leg
+    hip_ext = float(np.max(torque[:, 2])) / per_leg
+    ankle_pf = float(np.max(torque[:, 0])) / per_leg
 
     feet_force_bw = float(np.max(rise.ground[:, 1])) / rise.weight_n
     under_all = plate["force_y"] if plate is not None else rise.ground[:, 1] + rise.chair[:, 1]

@@ -28,6 +28,11 @@ class Rise:
         How far the foot has slid from its start (0 with welded feet), when recorded.
     shank_angle : (n,) rad or None
         The shank's angle to the ground (``q_ankle`` plus the foot's pitch), when recorded.
+    tau_actual : (n, 3) N.m or None
+        The torque the body's actuators applied (its torque generators saturate and lag the
+        request ``tau``), when recorded.
+    torque_margin : (n, 3) or None
+        ``1 − |request| / limit`` of the body's torque generators (≤ 0: saturated), when recorded.
     com, com_v, com_a : (n, 2) m, m/s, m/s2
     angular_momentum : (n,) kg.m2/s
         About the CoM.
@@ -58,6 +63,8 @@ class Rise:
     welded_feet: bool = True
     foot_x: np.ndarray | None = None
     shank_angle: np.ndarray | None = None
+    tau_actual: np.ndarray | None = None
+    torque_margin: np.ndarray | None = None
     chair_normal: np.ndarray | None = None
     chair_tangential: np.ndarray | None = None
 
@@ -89,6 +96,10 @@ class Rise:
             welded_feet=foot_model == "welded",
             foot_x=col("foot_x") if has("foot_x") else None,
             shank_angle=col("shank_angle") if has("shank_angle") else None,
+            tau_actual=np.column_stack([col(f"tau_actual_{j}") for j in joints])
+            if has(*[f"tau_actual_{j}" for j in joints]) else None,
+            torque_margin=np.column_stack([col(f"torque_margin_{j}") for j in joints])
+            if has(*[f"torque_margin_{j}" for j in joints]) else None,
             chair_normal=col("chair_normal_force") if has("chair_normal_force") else None,
             chair_tangential=col("chair_tangential_force") if has("chair_tangential_force") else None,
         )
@@ -105,6 +116,11 @@ class Rise:
     @property
     def hat_rate(self) -> np.ndarray:
         return self.dq.sum(axis=1)
+
+    @property
+    def applied_torque(self) -> np.ndarray:
+        """(n, 3) N.m the torque that acted on the joints: the actuators' output when recorded, else the request."""
+        return self.tau if self.tau_actual is None else self.tau_actual
 
     @cached_property
     def angular_momentum_rate(self) -> np.ndarray:

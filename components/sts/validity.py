@@ -3,9 +3,10 @@
 Each check is a small function of the recorded signals returning a :class:`Finding`; the
 checks are listed in :data:`CHECKS`. A finding that ``invalidates`` makes the run's outcome
 ``invalid`` (never a success in a sweep); the others are reported beside it. To add a check
-(e.g. the actual torque or the saturation margin of a torque generator, once the body outputs
-them), write a function ``(rise, setting) -> Finding | None`` (None when the signals it needs
-were not recorded) and append it to :data:`CHECKS`.
+(e.g. on the activation of the body's torque generators), read the signal into
+:class:`~components.sts.signals.Rise` (optional field, None when not recorded), write a
+function ``(rise, setting) -> Finding | None`` (None when the signals it needs were not
+recorded) and append it to :data:`CHECKS`.
 
 The checks, on every sample (seated too):
 
@@ -16,8 +17,9 @@ The checks, on every sample (seated too):
 - ``feet_friction``, ``seat_friction``: the contact force leaves its Coulomb cone (the foot or
   the buttock would slide);
 - ``joint_range``: a joint beyond the human range of :data:`JOINT_RANGES_RAD`;
-- ``torque_at_limit_s``: time during which some joint torque sits at the controller's limit
-  (reported, not invalidating: a saturated actuator is legitimate behaviour).
+- ``torque_at_limit_s``: time during which some joint torque request saturates the body's
+  torque generator (its ``torque_margin_*`` outputs ≤ 0), or, without them, sits at the
+  controller's limit (reported, not invalidating: a saturated actuator is legitimate behaviour).
 """
 
 from __future__ import annotations
@@ -156,13 +158,17 @@ def joint_range(rise: Rise, setting: Setting) -> Finding | None:
 
 
 def torque_at_limit(rise: Rise, setting: Setting) -> Finding | None:
-    if setting.torque_limits is None:
+    if rise.torque_margin is not None:  # the body's own torque generators
+        at_limit = np.any(rise.torque_margin <= 0.0, axis=1)
+        what = "time with a joint torque request at or beyond the body's torque generator (margin <= 0)"
+    elif setting.torque_limits is not None:
+        at_limit = np.any(np.abs(rise.tau) >= SATURATION_FRACTION * np.asarray(setting.torque_limits), axis=1)
+        what = "time with a joint torque at the controller's limit"
+    else:
         return None
-    limits = np.asarray(setting.torque_limits)
-    at_limit = np.any(np.abs(rise.tau) >= SATURATION_FRACTION * limits, axis=1)
     step = float(np.median(np.diff(rise.time))) if len(rise.time) > 1 else 0.0
     return Finding("torque_at_limit_s", float(at_limit.sum() * step), "s", bool(at_limit.any()), False,
-                   _first(rise.time, at_limit), "time with a joint torque at the controller's limit")
+                   _first(rise.time, at_limit), what)
 
 
 #: The checks run on every summary, in order.
