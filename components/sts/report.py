@@ -29,8 +29,8 @@ CAPTIONS = {
               "standing (dotted).",
     "fig4_wrench": "Paper Fig. 4: the wrench under chair and feet as a plate measures it (processed offline, "
                    "zero-phase 5 Hz) against the inertial − gravity wrench computed from the joint angles alone "
-                   "(filtered and differentiated the same way); thin: the exact wrench and the plate component's "
-                   "causal output.",
+                   "(filtered and differentiated the same way), at the record's rate; the residual leaves out 0.25 s at "
+                   "either end; thin: the exact wrench and the plate component's causal output.",
     "fig5_angular_momentum": "Paper Fig. 5: angular momentum about the whole-body centre of mass.",
     "cop": "Centre of pressure of the feet and ZMP from seat-off on, against the base of support; x from the "
            "ankle's projection on the floor, forward positive.",
@@ -94,13 +94,9 @@ def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]
     inputs = _outputs(frame, "plate", PLATE_INPUTS)
     plate_input = None if inputs is None else np.column_stack(
         [inputs[f"ground_{c}"] + inputs[f"chair_{c}"] for c in ("fx", "fy", "mz")])
-    period = info.get("components", {}).get("plate", {}).get("period_s")
-    if period is None:
-        period = _component(info, "plate").get("period_s")
     setting = validity.Setting.from_parameters(body_settings(info), foot_model, torque_limits(info))
-    # Without a plate, eq. (1) is checked on the body's contact wrench at the record's rate.
-    check = balance.check(rise, period if plate is not None and period else float(np.median(np.diff(rise.time))),
-                          plate_input)
+    # Without a plate's inputs, eq. (1) is checked on the body's contact wrench.
+    check = balance.check(rise, plate_input)
     summary = compute(rise, plate, _outputs(frame, "controller"), setting, check)
     return summary, rise, plate, check
 
@@ -173,9 +169,11 @@ def _setup_rows(info: dict) -> list[tuple[str, str]]:
     rows = [
         ("subject", f"{body['mass_kg']:g} kg, {body['height_m']:g} m ({body_options.get('table', 'de_leva')} table); "
                     f"shank {params.shank.length_m:.3f} m, thigh {params.thigh.length_m:.3f} m, HAT {params.hat.length_m:.3f} m"),
-        ("chair", f"seat at {body['seat_height_m']:g} m, contact {'on' if body['seat_contact'] else 'off'}, "
+        ("chair", f"seat at {body['seat_height_m']:.3g} m, contact {'on' if body['seat_contact'] else 'off'}, "
                   f"friction {body['friction_coefficient']:g}; start seated: {body['start_seated']}, "
-                  f"trunk {body['trunk_angle_rad']:g} rad, knee {body['knee_angle_rad']:g} rad"),
+                  f"trunk {body['trunk_angle_rad']:g} rad, "
+                  + (f"knee {body['knee_angle_rad']:g} rad" if body.get("knee_angle_rad") else
+                     f"ankles {body.get('ankle_behind_knee_m', 0.0):g} m behind the knees")),
         ("feet", f"{body_options.get('foot_model', 'welded')}, heel {params.heel_x_m:.3f} m to toe {params.toe_x_m:.3f} m "
                  f"from the ankle, ground friction {body['ground_friction_coefficient']:g}"),
         ("controller", f"{controller.get('fmu') or controller.get('native')}, period {controller.get('period_s')} s; "
