@@ -17,7 +17,7 @@ from components.body.plant import resolve_body
 from cosim.page import CHECK_ELEMENT, LOAD_CHECK, STYLE
 
 from . import balance, figures, validity
-from .metrics import compute
+from .metrics import compute, metric
 from .signals import Rise
 
 PLATE_SIGNALS = ("force_x", "force_y", "moment_z_ankle", "cop_x", "cop_valid")
@@ -71,6 +71,18 @@ def _resolved_body(info: dict) -> tuple[BodyParameters, dict]:
     return resolve_body(body.get("parameters") or {}, (body.get("options") or {}).get("table", "de_leva"))
 
 
+def controller_model(info: dict) -> tuple[float, float] | None:
+    """Mass (kg) and height (m) of a builtin controller's internal model, its defaults included; None otherwise."""
+    controller = _component(info, "controller")
+    if controller.get("fmu") not in ("builtin:qp_controller", "builtin:pd_controller"):
+        return None
+    from components.controller.qp_controller import controller_body
+
+    options = controller.get("options", {})
+    model = controller_body(**{k: options[k] for k in ("mass_kg", "height_m", "table") if k in options}).params
+    return model.mass_kg, model.height_m
+
+
 def torque_limits(info: dict) -> tuple[float, float, float] | None:
     """The controller's torque limits (N·m), for the builtin controllers; None otherwise."""
     controller = _component(info, "controller")
@@ -102,6 +114,11 @@ def _summary(frame, info: dict) -> tuple[dict, Rise, dict | None, object | None]
     check = balance.check(rise, period if plate is not None and period else float(np.median(np.diff(rise.time))),
                           plate_input)
     summary = compute(rise, plate, _outputs(frame, "controller"), setting, check)
+    model = controller_model(info)
+    if model is not None:
+        # a controller model that is not the body is a study's choice: stated in every summary
+        body = body_settings(info)
+        summary["controller_model_matches_body"] = metric(bool(model == (body["mass_kg"], body["height_m"])))
     return summary, rise, plate, check
 
 
@@ -175,14 +192,17 @@ def _setup_rows(info: dict) -> list[tuple[str, str]]:
                     f"shank {params.shank.length_m:.3f} m, thigh {params.thigh.length_m:.3f} m, HAT {params.hat.length_m:.3f} m"),
         ("chair", f"seat at {body['seat_height_m']:g} m, contact {'on' if body['seat_contact'] else 'off'}, "
                   f"friction {body['friction_coefficient']:g}; start seated: {body['start_seated']}, "
-                  f"trunk {body['trunk_angle_rad']:g} rad, knee {body['knee_angle_rad']:g} rad"),
+                  f"trunk {body['trunk_angle_rad']:g} rad, "
+                  + (f"knee {body['knee_angle_rad']:g} rad" if body["knee_angle_rad"]
+                     else f"ankles {100 * body['ankle_behind_knee_m']:g} cm behind the knees")),
         ("feet", f"{body_options.get('foot_model', 'welded')}, heel {params.heel_x_m:.3f} m to toe {params.toe_x_m:.3f} m "
                  f"from the ankle, ground friction {body['ground_friction_coefficient']:g}"),
         ("controller", f"{controller.get('fmu') or controller.get('native')}, period {controller.get('period_s')} s; "
                        f"options {options or '{}'}; parameters {controller.get('parameters') or '{}'}"),
     ]
-    if "mass_kg" in options and (options.get("mass_kg") != body["mass_kg"] or options.get("height_m") != body["height_m"]):
-        rows.append(("model mismatch", f"the controller's model is {options.get('mass_kg')} kg, {options.get('height_m')} m; "
+    model = controller_model(info)
+    if model is not None and (model[0] != body["mass_kg"] or model[1] != body["height_m"]):
+        rows.append(("model mismatch", f"the controller's model is {model[0]:g} kg, {model[1]:g} m; "
                                        f"the body is {body['mass_kg']:g} kg, {body['height_m']:g} m"))
     links = info.get("links", {})
     rows.append(("links", ", ".join(f"{n}: latency {v['latency_s']:g} s" for n, v in links.items()) or "none"))

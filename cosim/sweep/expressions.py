@@ -42,6 +42,7 @@ def _functions(frame, names: Mapping[str, Any] | None = None) -> dict[str, Any]:
         "sqrt": math.sqrt, "log10": math.log10, "isfinite": lambda v: bool(np.all(np.isfinite(v))),
         "final": lambda name: float(_signal(frame, name)[-1]),
         "peak": lambda name: float(np.max(np.abs(_signal(frame, name)))),
+        "peak_time": lambda name: float(_signal(frame, "time")[np.argmax(np.abs(_signal(frame, name)))]),
         "mean": lambda name: float(np.mean(_signal(frame, name))),
         "rms": lambda name: float(np.sqrt(np.mean(_signal(frame, name) ** 2))),
     }
