@@ -29,14 +29,15 @@ axes:
     unit: s
 group:
   controller:
-    # the whole component is swapped: its options repeat the subject's own body model that
-    # the base scenario gives the controller (92 kg, 1.93 m), and for the PD the seated start
-    # its reference is planned from (the base body's knee angle, as in sts_pd.yaml); the
-    # period axes apply on top
+    # the whole component is swapped: its options refer to the subject the base scenario
+    # states once (values: 92 kg, 1.93 m), and for the PD to the seated start its reference is
+    # planned from (the base body's seat and knee angle, as in sts_pd.yaml); the period axes
+    # apply on top
     key: components.controller
     values:
-      QP: {fmu: "builtin:qp_controller", options: {mass_kg: 92.0, height_m: 1.93}}
-      PD: {fmu: "builtin:pd_controller", options: {mass_kg: 92.0, height_m: 1.93, knee_angle_rad: 1.95}}
+      QP: {fmu: "builtin:qp_controller", options: {mass_kg: $mass_kg, height_m: $height_m}}
+      PD: {fmu: "builtin:pd_controller", options: {mass_kg: $mass_kg, height_m: $height_m,
+                                                   seat_height_m: $seat_height_m, knee_angle_rad: $knee_angle_rad}}
 metrics:
   # what the body did (components/sts/metrics.py): stood, did_not_finish, stayed_seated,
   # sat_back, fell, or invalid when a physical-validity check failed

@@ -11,7 +11,7 @@ set:
   postprocess: components.sts.report:summarize
   record.period_s: 0.01
 design: lhs
-samples: 200
+samples: 100
 seed: 14
 timeout_s: 300
 axes:

@@ -517,28 +517,33 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         solved by the body's own :func:`~components.body.plant.seated_start`); None: the body's
         default. At run time the path starts from the posture at the first sample.
     plan : bool
-        Run :func:`plan_rise` for this model (else the table's path defaults).
+        Run :func:`plan_rise` for this model (else the table's path defaults, also kept, and said in
+        the description, when no plan converges from this start).
     """
     model = controller_body(mass_kg, height_m, table, body)
     gain = lqr_gain(model, position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm)
     defaults = {name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()}
-    margin = None
+    margin, unplanned = None, ""
     if plan:
         onset = (parameters or {}).get("onset_s", PD_PARAMETERS[_INDEX["onset_s"]].default)
         start = planned_start(model.params, seat_height_m=seat_height_m, trunk_angle_rad=trunk_angle_rad,
                               knee_angle_rad=knee_angle_rad, ankle_behind_knee_m=ankle_behind_knee_m,
                               seat_height_knee_fraction=seat_height_knee_fraction, seat_depth_m=seat_depth_m)
         result = _nominal_plan(model.params, tuple(float(v) for v in start), onset)
-        if not result.converged:
-            raise RuntimeError(f"no path keeps the planned ZMP of this model inside its foot "
-                               f"(margin {result.zmp_margin_m:.3f} m)")
-        defaults.update(result.parameters)
-        margin = result.zmp_margin_m
+        if result.converged:
+            defaults.update(result.parameters)
+            margin = result.zmp_margin_m
+        else:
+            # A start no path keeps the ZMP in the foot from (SLSQP ends infeasible): the FMU
+            # keeps the table's path, which starts from the posture it measures, and says so;
+            # whether the body then stands is the run's to show, not the build's to refuse.
+            unplanned = (f", no plan kept the ZMP in the foot from this start (SLSQP margin "
+                         f"{result.zmp_margin_m:.3f} m): the table's path")
     defaults.update(parameters or {})
     check_defaults(defaults, PD_PARAMETERS)
     ports = tuple(r.port(defaults.get(r.name)) for r in PD_PARAMETERS)
     poles = closed_loop_poles(model, gain)
-    planned = f", planned ZMP margin {margin:.3f} m" if margin is not None else ""
+    planned = (f", planned ZMP margin {margin:.3f} m" if margin is not None else "") + unplanned
     return FmuSpec(
         model_name=model_name,
         step=make_step(model, gain),

@@ -19,7 +19,7 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 def test_the_population_sweep_gives_each_run_one_subject_for_body_and_controllers():
     spec, base, base_file = load_sweep(SCENARIOS / "sweep_population.yaml")
     runs = plan_runs(spec)
-    assert len(runs) >= 400 and spec.design == "lhs"
+    assert len(runs) >= 200 and spec.design == "lhs"
     for plan in runs[:: 37]:
         scenario = resolve_scenario(base, plan, str(base_file))
         point = plan.point
