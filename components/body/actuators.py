@@ -154,6 +154,50 @@ def generator_bounds(q, dq, strength, params, group: str = "male,18-25"):
     return torque_bounds(q, dq, scale, c)
 
 
+def activation_inverse(plan, q, dq, activation, h, strength, params, activation_time_s, deactivation_time_s,
+                       group: str = "male,18-25"):
+    """The request that makes the generators deliver ``plan`` (3,) N·m over the next ``h`` s.
+
+    For a controller that knows the generators' activation dynamics: from its estimate of the
+    activations (6,) (extension, flexion per joint), the excitation whose mean activation over
+    the step gives the planned torque in its direction while the other direction relaxes
+    (module notes), clipped to [0, 1]: beyond that the plan cannot be reached in one step and
+    the request is the fastest approach. Returns the request (3,) N·m and the activations
+    (6,) at the end of the step. Any CasADi type; ``h`` > 0.
+    """
+    c = coefficients(group)
+    check_table_validity(c)
+    scale = 2.0 * strength * params.total_mass_kg * params.height_m * params.gravity_m_s2
+    e, f = envelope_expressions(q, dq, scale, c)
+    t_plan = ca.DM(SIGNS) * plan
+
+    def mean_factor(tau):
+        return (tau / h) * (1.0 - ca.exp(-h / tau))
+
+    k_on, k_off = mean_factor(activation_time_s), mean_factor(deactivation_time_s)
+    d_on, d_off = ca.exp(-h / activation_time_s), ca.exp(-h / deactivation_time_s)
+    request, a_next = [], []
+    for j in range(3):
+        a_ext, a_flex = activation[2 * j], activation[2 * j + 1]
+        flexing = t_plan[j] > 0
+        # The active side must give |T| plus what the relaxing side still pulls against it.
+        active_a = ca.if_else(flexing, a_flex, a_ext)
+        active_limit = ca.fmax(ca.if_else(flexing, f[j], e[j]), MIN_LIMIT_NM)
+        relaxing_mean = ca.if_else(flexing, a_ext, a_flex) * k_off
+        relaxing_limit = ca.if_else(flexing, e[j], f[j])
+        wanted = (ca.fabs(t_plan[j]) + relaxing_mean * relaxing_limit) / active_limit
+        rising = wanted > active_a
+        k = ca.if_else(rising, k_on, k_off)
+        u = ca.fmin(ca.fmax((wanted - active_a * k) / (1.0 - k), 0.0), 1.0)
+        u = ca.if_else(t_plan[j] == 0, 0.0, u)
+        decay = ca.if_else(u > active_a, d_on, d_off)
+        active_next = u + (active_a - u) * decay
+        relaxing_next = ca.if_else(flexing, a_ext, a_flex) * d_off
+        request.append(SIGNS[j] * ca.if_else(flexing, 1.0, -1.0) * u * active_limit)
+        a_next += [ca.if_else(flexing, relaxing_next, active_next), ca.if_else(flexing, active_next, relaxing_next)]
+    return ca.vertcat(*request), ca.vertcat(*a_next)
+
+
 @lru_cache(maxsize=8)
 def envelope_function(group: str = "male,18-25") -> ca.Function:
     """``(q (3), dq (3), scale) -> (E (3), F (3))``, the limits of :func:`envelope_expressions`."""

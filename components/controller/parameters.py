@@ -100,8 +100,13 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("max_joint_acceleration", "rad/s2", 100.0, "bound on every planned joint acceleration", 0.0, True),
     Parameter("actuator_model", "", 0.0,
               "0: torque bounds tau_max_* only; 1: also the body's torque generators at the measured state "
-              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
-    Parameter("strength", "", 1.0, "strength of the torque generators the bounds assume (actuator_model 1)",
+              "(components.body.actuators, scaled by strength); 2: as 1, and the request inverts the "
+              "generators' activation dynamics so that they deliver the planned torque", 0.0, False, 2.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the bounds assume (actuator_model >= 1)",
+              0.0, True),
+    Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
+              0.0, True),
+    Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
               0.0, True),
 )
 

@@ -48,7 +48,7 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from components.body.actuators import generator_bounds
+from components.body.actuators import activation_inverse, generator_bounds
 from components.body.anthropometrics import seated_posture
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
@@ -89,8 +89,13 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
     Parameter("actuator_model", "", 0.0,
               "0: saturate at tau_max_* only; 1: also at the body's torque generators at the measured state "
-              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
-    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model 1)",
+              "(components.body.actuators, scaled by strength); 2: as 1, and the request inverts the "
+              "generators' activation dynamics", 0.0, False, 2.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model >= 1)",
+              0.0, True),
+    Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
+              0.0, True),
+    Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
               0.0, True),
 )
 _INDEX = {p.name: i for i, p in enumerate(PD_PARAMETERS)}
@@ -101,6 +106,13 @@ STATES = (
     Port("q_start_ankle", "rad", 0.0, "posture at the first sample"),
     Port("q_start_knee", "rad", 0.0, "posture at the first sample"),
     Port("q_start_hip", "rad", 0.0, "posture at the first sample"),
+    Port("activation_ext_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("last_sample_time", "s", 0.0, "time of the previous sample"),
 )
 DIAGNOSTIC_OUTPUTS = (
     Port("q_ref_ankle", "rad", 0.0, "reference posture"),
@@ -275,8 +287,18 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     code = validity_code(p, PD_PARAMETERS)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), tau)
     saturated = ca.if_else(ca.mmax(ca.fmax(command - high, low - command)) > 0, 1, 0)
-    x_next = ca.vertcat(1.0, start, q_start)
-    y = ca.vertcat(tau, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
+    # With actuator_model 2 the request inverts the generators' activation dynamics.
+    lag = p[_INDEX["actuator_model"]] > 1.5
+    h = t - x[11]
+    stepping = ca.logic_and(ca.logic_not(first), h > 1e-9)
+    strength, t_on, t_off = p[_INDEX["strength"]], p[_INDEX["activation_time_s"]], p[_INDEX["deactivation_time_s"]]
+    inverted, estimate = activation_inverse(tau, q, dq, x[5:11], ca.fmax(h, 1e-9), strength, body.params, t_on, t_off)
+    _, at_rest = activation_inverse(tau, q, dq, ca.DM.zeros(6), 1e3, strength, body.params, t_on, t_off)
+    request = ca.if_else(ca.logic_and(lag, stepping), inverted, tau)
+    request = ca.if_else(code > 0, ca.DM.zeros(3), request)
+    estimate = ca.if_else(lag, ca.if_else(stepping, estimate, at_rest), ca.DM.zeros(6))
+    x_next = ca.vertcat(1.0, start, q_start, estimate, t)
+    y = ca.vertcat(request, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
                    ca.if_else(changed, 1, 0), code, ca.if_else(code > 0, float("nan"), 0.0))
     return ca.Function("pd_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from components.body.actuators import activation_inverse
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
@@ -69,14 +70,24 @@ STATES = (
     Port("dq_ankle_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_knee_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_hip_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
+    Port("activation_ext_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("last_sample_time", "s", 0.0, "time of the previous sample"),
     Port("qp_working_set", "", 0.0,
          "daqp working set of the last accepted solve: bits 2i (active) and 2i+1 (at lower bound) "
          "of constraint i, bounds then rows; 0 = start cold"),
 )
 #: Index of the law's memory (``qp_law.MEMORY``) inside the state.
 MEMORY_OFFSET = 6
+#: Index of the estimated generator activations (6) and of the previous sample's time.
+ACTIVATION_INDEX = 17
+LAST_SAMPLE_INDEX = 23
 #: Index of the working set inside the state (the hot start of the next sample's solve).
-WORKING_SET_INDEX = 17
+WORKING_SET_INDEX = 24
 #: daqp's primal feasibility tolerance; its default lets rows be violated by ~1e-5 in their
 #: own units.
 DAQP_PRIMAL_TOLERANCE = 1e-10
@@ -183,7 +194,7 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     Returns
     -------
     casadi.Function
-        ``x`` (18,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
+        ``x`` (25,) as :data:`STATES`, ``u`` (6,) = q (rad), dq (rad/s), ``p`` as
         :data:`~components.controller.parameters.QP_PARAMETERS`, ``t`` s; ``y`` = torques (3,)
         N·m followed by :data:`DIAGNOSTIC_OUTPUTS`.
     """
@@ -236,6 +247,8 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
 
     tau_new, seat_force = law.torques(q, dq, z, p)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), ca.if_else(ok, tau_new, tau_last))
+    request, activation_next = _actuator_request(body, tau, q, dq, x, p, t, first)
+    request = ca.if_else(code > 0, ca.DM.zeros(3), request)
     seat_force = ca.if_else(ok, seat_force, ca.DM.zeros(2))
     z_safe = ca.if_else(ok, z, ca.DM.zeros(z.numel()))
     momentum_error, head_error, cop_x, xi = (ca.if_else(inputs_ok, d, 0.0) for d in
@@ -252,16 +265,39 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
         ca.if_else(releasing, ca.vertcat(time_s, head_y, q, head_vy, dq), memory[2:]),
     )
     x_next = ca.vertcat(tau, failures + ca.if_else(ok, 0, 1), 1.0, start, memory_next,
-                        ca.if_else(ok, working_set, 0.0))
+                        activation_next, t, ca.if_else(ok, working_set, 0.0))
 
     active = ca.sum1(ca.if_else(ca.fabs(sol["lam_a"]) > ACTIVE_MULTIPLIER, 1, 0)) + \
         ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
     seat_active = ca.if_else(paper, ca.if_else(seat_y - seat_height <= p[PARAMETER_INDEX["contact_gap_m"]], 1, 0), seated)
     y = ca.vertcat(
-        tau, seat_force[1], seat_force[0], status, x_next[3], ca.if_else(ok, active, 0),
+        request, seat_force[1], seat_force[0], status, x_next[3], ca.if_else(ok, active, 0),
         momentum_error, head_error, cop_x, xi, seat_active, time_s, code, ca.if_else(code > 0, float("nan"), 0.0),
     )
     return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
+
+
+def _actuator_request(body: SymbolicBody, tau, q, dq, x, p, t, first):
+    """The torque request for the planned ``tau`` and the next activation estimate (6,).
+
+    With ``actuator_model`` 2 the request inverts the body's generator activation dynamics
+    (:func:`components.body.actuators.activation_inverse`) from the activations estimated in
+    the state, over the time since the previous sample; at the first sample the generators are
+    taken to be at rest delivering the plan. Otherwise the request is the plan.
+    """
+    lag = p[PARAMETER_INDEX["actuator_model"]] > 1.5
+    strength = p[PARAMETER_INDEX["strength"]]
+    t_on, t_off = p[PARAMETER_INDEX["activation_time_s"]], p[PARAMETER_INDEX["deactivation_time_s"]]
+    h = t - x[LAST_SAMPLE_INDEX]
+    stepping = ca.logic_and(ca.logic_not(first), h > 1e-9)
+    estimate = x[ACTIVATION_INDEX:ACTIVATION_INDEX + 6]
+    inverted, estimate_next = activation_inverse(tau, q, dq, estimate, ca.fmax(h, 1e-9), strength, body.params,
+                                                 t_on, t_off)
+    # At rest delivering the plan: the activations of a step long enough to settle.
+    _, at_rest = activation_inverse(tau, q, dq, ca.DM.zeros(6), 1e3, strength, body.params, t_on, t_off)
+    request = ca.if_else(ca.logic_and(lag, stepping), inverted, tau)
+    estimate_next = ca.if_else(lag, ca.if_else(stepping, estimate_next, at_rest), ca.DM.zeros(6))
+    return request, estimate_next
 
 
 def controller_body(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",

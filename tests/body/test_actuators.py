@@ -213,3 +213,34 @@ def test_actuator_work_is_the_change_of_mechanical_energy_plus_contact_dissipati
     assert work > 300.0  # J: the rise lifts the CoM by ~0.4 m
     assert abs(work + contact_work - change) < 1e-5 * work
     assert dissipated > 0.0
+
+
+def test_the_inverse_of_the_activation_dynamics_delivers_a_reachable_plan_exactly():
+    """A controller's request from :func:`activation_inverse` and its estimate of the
+    activations: the generators apply the planned torque over the step whenever the plan moves
+    slowly enough to be reached, and the estimate stays equal to the generators' state."""
+    import casadi as ca
+
+    from components.body.anthropometrics import BodyParameters
+
+    params = BodyParameters.from_subject(MASS_KG, HEIGHT_M)
+    gen = TorqueGenerators("generators", 0.8, params.total_mass_kg, params.height_m, params.gravity_m_s2)
+    rng = np.random.default_rng(0)
+    q, dq = np.array([-0.5, 1.9, -1.6]), np.array([0.1, -0.3, 0.2])
+    gen.start(np.array([10.0, -100.0, 50.0]), q, dq)
+    estimate = gen.activation.copy()
+    reached = 0
+    for _ in range(300):
+        plan = gen.torque + rng.normal(0.0, 1.0, 3) * np.array([0.1, 0.8, 0.8])
+        plan[0] = rng.normal(0.0, 1.0) if rng.random() < 0.05 else plan[0]  # sign changes too
+        request, estimate_next = (np.array(v).ravel() for v in actuators.activation_inverse(
+            ca.DM(plan), ca.DM(q), ca.DM(dq), ca.DM(estimate), 1e-3, 0.8, params, 0.015, 0.05))
+        applied = gen.step(request, q, dq, 1e-3)
+        e, f = (np.asarray(v).ravel() for v in actuators.envelope_function()(q, dq, gen.scale))
+        excitation = np.abs(request) / np.where(SIGNS * request < 0, e, f)
+        if np.all((excitation > 0) & (excitation < 0.999)):  # the plan was reachable
+            np.testing.assert_allclose(applied, plan, rtol=1e-9, atol=1e-9)
+            reached += 1
+        np.testing.assert_allclose(estimate_next, gen.activation, atol=1e-12)
+        estimate = estimate_next
+    assert reached > 100  # the sign changes take tens of steps to reach (50 ms deactivation)

@@ -45,14 +45,14 @@ def test_qp_torques_stay_within_the_generators_at_the_measured_state(body, step,
 
 
 def test_pd_saturates_at_the_generators(body):
-    from components.controller.pd_controller import PD_PARAMETERS, make_step, lqr_gain
+    from components.controller.pd_controller import PD_PARAMETERS, STATES as PD_STATES, lqr_gain, make_step
 
     names = [p.name for p in PD_PARAMETERS]
     p = np.array([par.default for par in PD_PARAMETERS])
     p[names.index("actuator_model")], p[names.index("strength")] = 1.0, 0.3
     p[names.index("gain_scale")] = 50.0  # a command far beyond any limit
     step = make_step(body, lqr_gain(body))
-    x = np.zeros(5)
+    x = np.zeros(len(PD_STATES))
     q, dq = np.array([-0.4, 1.6, -1.4]), np.array([0.2, -0.5, 0.4])
     _, y = step(x, np.concatenate([q, dq]), p, 0.0)
     tau = np.array(y).ravel()[:3]

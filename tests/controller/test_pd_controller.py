@@ -134,7 +134,7 @@ def test_cop_limiter_keeps_the_model_cop_in_the_foot_after_seat_off(body, seated
     values = {p.name: p.default for p in PD_PARAMETERS} | plan.parameters
     margin = values["cop_margin_m"]
     motion = planned_motion(body, seated_q, plan.parameters)
-    x = np.concatenate([[1.0, 0.0], seated_q])
+    x = np.concatenate([[1.0, 0.0], seated_q, np.zeros(len(STATES) - 5)])
     rng = np.random.default_rng(7)
     outside = {0.0: 0, 1.0: 0}
     checked = 0
