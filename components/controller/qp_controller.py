@@ -36,7 +36,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from components.body.actuators import activation_inverse
+from components.body.actuators import activation_inverse, generator_bounds
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
@@ -259,6 +259,10 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     blend_s = p[PARAMETER_INDEX["start_blend_s"]]
     holding_share = ca.if_else(blend_s > 0, minimum_jerk(time_s, 1.0, 0.0, ca.fmax(blend_s, 1e-9))[0], 0.0)
     tau_new = holding_share * holding + (1 - holding_share) * tau_new
+    # The holding torques are not bounded by the QP: keep the blend inside the generators too.
+    gen_low, gen_high = generator_bounds(q, dq, p[PARAMETER_INDEX["strength"]], body.params)
+    tau_new = ca.if_else(p[PARAMETER_INDEX["actuator_model"]] > 0.5, ca.fmin(ca.fmax(tau_new, gen_low), gen_high),
+                         tau_new)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), ca.if_else(ok, tau_new, tau_last))
     request, activation_next = _actuator_request(body, tau, q, dq, x, p, t, first)
     request = ca.if_else(code > 0, ca.DM.zeros(3), request)

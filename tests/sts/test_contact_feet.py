@@ -30,12 +30,18 @@ def test_the_subject_stands_on_contact_feet(rise):
 
 
 def test_the_feet_stay_flat_and_in_place_after_seat_off(rise):
-    """Heel and toe both carry load once the chair is left (no tip: the CoP stays strictly inside
-    the foot), the foot barely turns and slides by less than 2 cm."""
+    """Heel and toe both carry load once the chair is left (no tip: the feet's CoP stays strictly
+    inside the foot, here at least 1 cm from heel and toe), the foot barely turns and slides by
+    less than 2 cm."""
     frame = rise.frame
     standing = frame["time"] > rise.summary["seat_off_s"]["value"]
     heel, toe = frame["body.heel_normal_force"][standing], frame["body.toe_normal_force"][standing]
     assert heel.min() > 0.0 and toe.min() > 0.0
     assert np.abs(frame["body.foot_angle"]).max() < 0.03
     assert np.abs(frame["body.foot_x"]).max() < 0.02
-    assert rise.summary["min_cop_margin_after_seat_off_m"]["value"] > 0.0
+    cop = frame["body.cop_x"][standing & (frame["body.cop_valid"] > 0.5)]
+    heel_x, toe_x = cop.min(), cop.max()
+    from components.body.anthropometrics import BodyParameters
+
+    params = BodyParameters.from_subject(92.0, 1.93)
+    assert heel_x > params.heel_x_m + 0.01 and toe_x < params.toe_x_m - 0.01
