@@ -1,0 +1,96 @@
+"""A synthetic full-body rise with its plate: the whole chain against the independent dynamics.
+
+Joint trajectories of a rise (feet flat and fixed, arms moving on their own) give the markers
+through the model and the plate wrench through the reference implementation
+(``reference_tree.py``, exact derivatives); the analysis then reconstructs, filters,
+differentiates and compares, as it would a recording.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from reference_tree import ReferenceTree
+
+from components.body.analysis import ForceData, analyze_markers
+from components.body.analysis.markers import MarkerData
+from components.fullbody.analysis import analyze_full_body, model_comparison
+from components.fullbody.markermap import load_full_body_map
+from components.fullbody.model import build_model
+from components.fullbody.parameters import FullBodyParameters
+
+MASS, HEIGHT, RATE = 74.0, 1.78, 100.0
+
+
+def _rise(params):
+    """q, dq, ddq (n, 42) of 1 s seated, a 1.4 s rise, 1.6 s standing; feet fixed and flat."""
+    names = params.joint_names
+    t = np.arange(0.0, 4.0, 1.0 / RATE)
+    s = np.clip((t - 1.0) / 1.4, 0.0, 1.0)
+    blend = (1 - np.cos(np.pi * s)) / 2
+    n = params.n_dof
+    q = np.zeros((len(t), n))
+    seated = {"pelvis_tilt": 0.15, "hip_flexion": 1.45, "knee_angle": 1.5, "lumbar_extension": -0.35,
+              "arm_flex": 0.4, "elbow_flex": 1.6}
+    standing = {"pelvis_tilt": -0.05, "hip_flexion": 0.05, "knee_angle": 0.05, "lumbar_extension": -0.05,
+                "arm_flex": 0.1, "elbow_flex": 0.3}
+    for k, name in enumerate(names):
+        base = name.removesuffix("_r").removesuffix("_l")
+        if base in seated:
+            q[:, k] = seated[base] + (standing[base] - seated[base]) * blend
+    # trunk leaning forward in the first half of the rise (flexion momentum), then back
+    q[:, names.index("pelvis_tilt")] -= 0.45 * np.sin(np.pi * s) ** 2
+    tilt, hip, knee = q[:, names.index("pelvis_tilt")], q[:, names.index("hip_flexion_r")], q[:, names.index("knee_angle_r")]
+    for side in "rl":
+        q[:, names.index(f"ankle_angle_{side}")] = -(tilt + hip - knee)  # foot flat
+    # pelvis translation that keeps the ankles where they are
+    model = build_model(params)
+    ankle = np.array([model.joint_positions(np.concatenate([[0, 0, 0], qi[3:]]))["foot_r"] for qi in q])
+    q[:, :3] = np.array([0.0, 0.0, 0.0]) - ankle + np.array([0.0, 0.07, 0.0])
+    dq = np.gradient(q, 1.0 / RATE, axis=0, edge_order=2)
+    ddq = np.gradient(dq, 1.0 / RATE, axis=0, edge_order=2)
+    return t, q, dq, ddq
+
+
+@pytest.fixture(scope="module")
+def rise():
+    params = FullBodyParameters.from_subject(MASS, HEIGHT)
+    t, q, dq, ddq = _rise(params)
+    model = build_model(params, load_full_body_map())
+    rng = np.random.default_rng(11)
+    positions = np.array([model.marker_positions(qi) for qi in q]) + rng.normal(0, 0.001, (len(t), 51, 3))
+    markers = MarkerData("synthetic_rise.trc", model.marker_names, positions, RATE, 1, t)
+    first = analyze_markers(markers, MASS, HEIGHT)
+    reference = ReferenceTree(params)
+    wrench = np.empty((len(t), 3))
+    for i in range(len(t)):
+        force, moment = reference.inertial_minus_gravity(q[i], dq[i], ddq[i], first.frame.origin_m)
+        wrench[i] = [force @ first.frame.anterior, force @ first.frame.vertical, moment @ first.frame.lateral]
+    plate = ForceData("synthetic_plate.csv", t, wrench, None, RATE)
+    analysis = analyze_markers(markers, MASS, HEIGHT, forces=plate)
+    return analysis, analyze_full_body(analysis, height_m=HEIGHT), q
+
+
+def test_full_body_reconstruction_matches_the_plate_of_the_independent_dynamics(rise):
+    analysis, full, q = rise
+    assert len(analysis.rises) == 1
+    comparison = model_comparison(analysis, full)
+    fb = comparison["rises"][0]["plate_vs_full_body"]
+    three = comparison["rises"][0]["plate_vs_3r"]
+    print("plate − 36 DOF over the rise: "
+          f"R_x {fb['force_x_rms']['value']:.4f} BW, R_y {fb['force_y_rms']['value']:.4f} BW, "
+          f"M^O {fb['moment_z_ankle_rms']['value']:.2f} N.m RMS; plate − 3-R: R_x {three['force_x_rms']['value']:.4f} BW, "
+          f"R_y {three['force_y_rms']['value']:.4f} BW, M^O {three['moment_z_ankle_rms']['value']:.2f} N.m RMS")
+    assert fb["force_x_rms"]["value"] < 0.01 and fb["force_y_rms"]["value"] < 0.01
+    assert fb["moment_z_ankle_rms"]["value"] < 5.0
+    names = full.model.params.joint_names
+    for name in ("hip_flexion_r", "knee_angle_l", "lumbar_extension", "pelvis_tilt", "ankle_angle_r"):
+        err = np.degrees(np.sqrt(np.mean((full.reconstruction.q[:, names.index(name)] - q[:, names.index(name)]) ** 2)))
+        assert err < 2.0, name
+
+
+def test_same_recording_same_bits(rise):
+    analysis, full, _ = rise
+    again = analyze_full_body(analysis, height_m=HEIGHT)
+    assert np.array_equal(again.reconstruction.q, full.reconstruction.q)
+    assert np.array_equal(again.motion.wrench, full.motion.wrench)
