@@ -45,6 +45,8 @@ class FullBodyModel:
         Cluster markers (positions calibrated on the recording).
     lower, upper : (nq,)
         Joint limits.
+    base : (3, 3)
+        Lab orientation of the virtual DOF's axes (:func:`base_rotation`).
     """
 
     params: FullBodyParameters
@@ -57,6 +59,7 @@ class FullBodyModel:
     technical: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    base: np.ndarray
 
     @property
     def nq(self) -> int:
@@ -65,7 +68,8 @@ class FullBodyModel:
     def with_marker_positions(self, local_m: np.ndarray) -> "FullBodyModel":
         """The same model with other marker positions (the calibrated clusters)."""
         return FullBodyModel(self.params, self.model, self.model.createData(), self.segment_joint, self.marker_names,
-                             self.marker_joint, np.array(local_m, float), self.technical, self.lower, self.upper)
+                             self.marker_joint, np.array(local_m, float), self.technical, self.lower, self.upper,
+                             self.base)
 
     def __post_init__(self):
         # Which DOF move each marker (the support of its joint), for the world Jacobian.
@@ -106,6 +110,20 @@ class FullBodyModel:
         return {name: self.data.oMi[j].translation.copy() for name, j in self.segment_joint.items()}
 
 
+def base_rotation(vertical_axis: int) -> np.ndarray:
+    """Lab orientation of the model's neutral axes: y along the lab's up, x and z the other two.
+
+    The identity for a +Y-up lab (OpenSim's, the TRC default), so that the pelvis angles are
+    OpenSim's there; in a +Z-up lab (C3D) x is the lab's y. The virtual rotations then start
+    from an upright body whatever the lab, far from the list angle's ±90° singularity.
+    """
+    R = np.zeros((3, 3))
+    R[(vertical_axis + 2) % 3, 0] = 1.0
+    R[vertical_axis, 1] = 1.0
+    R[:, 2] = np.cross(R[:, 0], R[:, 1])
+    return R
+
+
 def build_model(params: FullBodyParameters, marker_map: FullBodyMarkerMap | None = None,
                 vertical_axis: int = 1) -> FullBodyModel:
     """Pinocchio model of ``params`` in a lab frame whose ``vertical_axis`` points up.
@@ -127,7 +145,7 @@ def build_model(params: FullBodyParameters, marker_map: FullBodyMarkerMap | None
     lower, upper = [], []
     for seg in params.segments:
         parent = 0 if not seg.parent else segment_joint[seg.parent]
-        placement = pin.SE3(np.eye(3), np.asarray(seg.origin_m, float))
+        placement = pin.SE3(np.eye(3) if seg.parent else base_rotation(vertical_axis), np.asarray(seg.origin_m, float))
         for k, joint in enumerate(seg.joints):
             if k > 0:
                 model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
@@ -152,4 +170,4 @@ def build_model(params: FullBodyParameters, marker_map: FullBodyMarkerMap | None
             technical.append(m.technical)
     return FullBodyModel(params, model, data, segment_joint, tuple(names), np.array(joints, int),
                          np.array(local, float).reshape(-1, 3), np.array(technical, bool),
-                         np.array(lower), np.array(upper))
+                         np.array(lower), np.array(upper), base_rotation(vertical_axis))

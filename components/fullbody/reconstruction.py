@@ -145,8 +145,9 @@ def pelvis_pose(model: FullBodyModel, measured: np.ndarray) -> np.ndarray:
     d = np.sign(np.linalg.det(u @ vt))
     R = u @ np.diag([1.0, 1.0, d]) @ vt
     out = np.zeros(model.nq)
-    out[:3] = wc - R @ lc
-    out[3:6] = _rotation_zxy(R)
+    # the virtual translations are along the base axes, the rotations follow them
+    out[:3] = model.base.T @ (wc - R @ lc)
+    out[3:6] = _rotation_zxy(model.base.T @ R)
     return out
 
 

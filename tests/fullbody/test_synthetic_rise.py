@@ -68,11 +68,11 @@ def rise():
         wrench[i] = [force @ first.frame.anterior, force @ first.frame.vertical, moment @ first.frame.lateral]
     plate = ForceData("synthetic_plate.csv", t, wrench, None, RATE)
     analysis = analyze_markers(markers, MASS, HEIGHT, forces=plate)
-    return analysis, analyze_full_body(analysis, height_m=HEIGHT), q
+    return analysis, analyze_full_body(analysis, height_m=HEIGHT), q, markers
 
 
 def test_full_body_reconstruction_matches_the_plate_of_the_independent_dynamics(rise):
-    analysis, full, q = rise
+    analysis, full, q, _ = rise
     assert len(analysis.rises) == 1
     comparison = model_comparison(analysis, full)
     fb = comparison["rises"][0]["plate_vs_full_body"]
@@ -90,7 +90,21 @@ def test_full_body_reconstruction_matches_the_plate_of_the_independent_dynamics(
 
 
 def test_same_recording_same_bits(rise):
-    analysis, full, _ = rise
+    analysis, full, _, _ = rise
     again = analyze_full_body(analysis, height_m=HEIGHT)
     assert np.array_equal(again.reconstruction.q, full.reconstruction.q)
     assert np.array_equal(again.motion.wrench, full.motion.wrench)
+
+
+def test_a_z_up_lab_gives_the_same_analysis(rise):
+    """The same markers in a +Z-up lab (as C3D files have them): same angles, same wrench."""
+    analysis, full, _, markers = rise
+    to_z_up = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    turned = MarkerData("z_up.c3d", markers.names, markers.positions_m @ to_z_up.T, RATE, 2, markers.time_s)
+    other = analyze_full_body(analyze_markers(turned, MASS, HEIGHT), height_m=HEIGHT)
+    names = full.model.params.joint_names
+    joints = [k for k, n in enumerate(names) if not n.startswith("pelvis")]
+    assert np.max(np.abs(other.reconstruction.q[:, joints] - full.reconstruction.q[:, joints])) < 1e-3
+    weight = MASS * 9.81
+    assert np.max(np.abs(other.motion.wrench[:, :2] - full.motion.wrench[:, :2])) < 0.002 * weight
+    assert np.max(np.abs(other.motion.wrench[:, 2] - full.motion.wrench[:, 2])) < 1.0
