@@ -220,7 +220,7 @@ def cmd_analyze(args) -> int:
     if args.model != "3r":  # checked before anything is computed or written
         from components.fullbody.markermap import load_full_body_map
 
-        full_body_map = load_full_body_map(args.full_body_map)
+        full_body_map = None if args.full_body_map is None else load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
@@ -382,7 +382,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
                    help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
                    "Fig. 4/5 with both models and their differences in summary.json")
-    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: a shipped map that fits the file)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

@@ -17,7 +17,7 @@ import numpy as np
 from components.body.analysis.pipeline import Analysis
 
 from .dynamics import FullBodyMotion, motion_quantities
-from .markermap import FullBodyMarkerMap, load_full_body_map
+from .markermap import FullBodyMarkerMap, choose_full_body_map
 from .model import FullBodyModel
 from .reconstruction import FullBodyReconstruction, calibrate, reconstruct
 
@@ -47,11 +47,11 @@ def analyze_full_body(analysis: Analysis, marker_map: str | Path | FullBodyMarke
     analysis : Analysis
         Gives the markers, the subject's mass, the sagittal frame and the filter.
     marker_map : path or FullBodyMarkerMap, optional
-        Default: the shipped OpenCap map.
+        Default: the first shipped map (OpenCap, Plug-in Gait) that fits the markers.
     height_m : float, optional
         Stature; default: from the measured segment scales.
     """
-    chosen = marker_map if isinstance(marker_map, FullBodyMarkerMap) else load_full_body_map(marker_map)
+    chosen = choose_full_body_map(analysis.markers.names, analysis.markers.source, marker_map)
     up = int(np.argmax(np.abs(analysis.frame.vertical)))  # the lab axis the 3-R analysis took as up
     model, measured = calibrate(analysis.markers, chosen, analysis.params.mass_kg, height_m,
                                 analysis.params.gravity_m_s2, up)

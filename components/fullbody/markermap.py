@@ -78,6 +78,29 @@ def _mirror_name(name: str, right: list[str], left: list[str]) -> str | None:
     return None
 
 
+def shipped_maps() -> list[FullBodyMarkerMap]:
+    """The maps of ``marker_maps/``, OpenCap first."""
+    paths = sorted(MAPS_DIR.glob("*.yaml"), key=lambda p: (p.stem != "opencap", p.stem))
+    return [load_full_body_map(p) for p in paths]
+
+
+def choose_full_body_map(names, source: str, marker_map: "str | Path | FullBodyMarkerMap | None" = None
+                         ) -> FullBodyMarkerMap:
+    """The given map, or the first shipped one whose anatomical markers the recording has."""
+    if marker_map is not None:
+        return marker_map if isinstance(marker_map, FullBodyMarkerMap) else load_full_body_map(marker_map)
+    candidates = shipped_maps()
+
+    def lacking(m):
+        return [n for n in m.missing(names) if not next(s for s in m.markers if s.name == n).technical]
+    for candidate in candidates:
+        if not lacking(candidate):
+            return candidate
+    closest = min(candidates, key=lambda c: len(lacking(c)))
+    raise ScenarioError(source, "markers", f"no shipped full-body marker map fits (closest '{closest.name}' lacks "
+                        f"{', '.join(lacking(closest))}); give one with --full-body-map")
+
+
 def load_full_body_map(path: str | Path | None = None) -> FullBodyMarkerMap:
     """Read and check a full-body marker map; default: the shipped OpenCap map."""
     path = MAPS_DIR / "opencap.yaml" if path is None else Path(path)

@@ -80,6 +80,11 @@ class FullBodyModel:
                     self._support[k, self.model.idx_vs[i]] = 1.0
         self._joints, self._marker_slot = np.unique(self.marker_joint, return_inverse=True)
 
+    @property
+    def marker_support(self) -> np.ndarray:
+        """(k, nv) bool: which DOF move each marker."""
+        return self._support > 0.5
+
     def _positions(self) -> np.ndarray:
         rotations = np.array([self.data.oMi[int(j)].rotation for j in self._joints])[self._marker_slot]
         origins = np.array([self.data.oMi[int(j)].translation for j in self._joints])[self._marker_slot]

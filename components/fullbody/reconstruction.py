@@ -33,9 +33,12 @@ from .markermap import FullBodyMarkerMap
 from .model import FullBodyModel, build_model
 from .parameters import REFERENCE_STATURE_M, FullBodyParameters
 
-#: Pull to the neutral pose, m of marker error per rad, on DOF no marker of the map sees.
+#: Pull to the neutral pose, m of marker error per rad, on DOF no marker of the recording
+#: sees (no marker on their segment or beyond: the neck without head markers, the wrists
+#: without hand markers) and on the sterno-clavicular DOF, which the shoulder's three
+#: rotations make redundant for an arm's markers.
 UNOBSERVED_WEIGHT_M_PER_RAD = 0.05
-UNOBSERVED_PREFIXES = ("neck_", "sc_", "wrist_")
+REDUNDANT_PREFIXES = ("sc_",)
 #: Pull to the neutral pose on the other actuated DOF (keeps the normal equations regular).
 NEUTRAL_WEIGHT_M_PER_RAD = 0.002
 #: Pull to the previous frame, m per rad (or per m), on every DOF.
@@ -151,10 +154,11 @@ def pelvis_pose(model: FullBodyModel, measured: np.ndarray) -> np.ndarray:
     return out
 
 
-def _weights(model: FullBodyModel) -> np.ndarray:
-    names = model.params.joint_names
-    w = np.array([UNOBSERVED_WEIGHT_M_PER_RAD if n.startswith(UNOBSERVED_PREFIXES) else NEUTRAL_WEIGHT_M_PER_RAD
-                  for n in names])
+def _weights(model: FullBodyModel, seen: np.ndarray) -> np.ndarray:
+    """Pull to neutral per DOF, given which markers (k,) the recording ever shows."""
+    observed = model.marker_support[seen].any(axis=0)
+    redundant = np.array([n.startswith(REDUNDANT_PREFIXES) for n in model.params.joint_names])
+    w = np.where(observed & ~redundant, NEUTRAL_WEIGHT_M_PER_RAD, UNOBSERVED_WEIGHT_M_PER_RAD)
     w[:6] = 0.0  # the pelvis may be anywhere
     return w
 
@@ -199,7 +203,7 @@ def _solve_frame(model: FullBodyModel, target: np.ndarray, use: np.ndarray, q_st
 
 def _solve_frames(model: FullBodyModel, measured: np.ndarray, frames: np.ndarray, use: np.ndarray,
                   q_first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    prior_w = _weights(model)
+    prior_w = _weights(model, use & np.isfinite(measured).all(axis=2).any(axis=0))
     q = np.empty((len(frames), model.nq))
     nfev = np.empty(len(frames), int)
     previous = q_first

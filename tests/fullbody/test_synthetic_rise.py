@@ -108,3 +108,30 @@ def test_a_z_up_lab_gives_the_same_analysis(rise):
     weight = MASS * 9.81
     assert np.max(np.abs(other.motion.wrench[:, :2] - full.motion.wrench[:, :2])) < 0.002 * weight
     assert np.max(np.abs(other.motion.wrench[:, 2] - full.motion.wrench[:, 2])) < 1.0
+
+
+def test_plug_in_gait_markers_choose_their_map_and_see_head_and_wrists():
+    """Plug-in Gait names pick the shipped Plug-in Gait map; its head and finger markers make
+    the neck and wrists observed (no pull to neutral), so their motion comes back."""
+    from components.fullbody.markermap import choose_full_body_map, load_full_body_map as load
+    from components.fullbody.markermap import MAPS_DIR
+    from components.fullbody.reconstruction import calibrate, reconstruct
+
+    params = FullBodyParameters.from_subject(MASS, HEIGHT)
+    t, q, _, _ = _rise(params)
+    names = params.joint_names
+    for name, amplitude in (("neck_extension", 0.3), ("neck_rotation", 0.4), ("wrist_flex_r", 0.5)):
+        q[:, names.index(name)] = amplitude * np.sin(np.pi * t / 2)
+    pig = load(MAPS_DIR / "plug_in_gait.yaml")
+    truth = build_model(params, pig)
+    present = [k for k, n in enumerate(truth.marker_names) if n != "LBAK"]  # the set has no LBAK
+    positions = np.array([truth.marker_positions(qi) for qi in q])[:, present]
+    markers = MarkerData("pig.c3d", tuple(truth.marker_names[k] for k in present), positions, RATE, 1, t)
+    chosen = choose_full_body_map(markers.names, markers.source)
+    assert chosen.name == "plug_in_gait"
+    model, measured = calibrate(markers, chosen, MASS, HEIGHT)
+    rec = reconstruct(model, measured)
+    for name in ("neck_extension", "neck_rotation", "wrist_flex_r", "knee_angle_r", "lumbar_extension"):
+        err = np.degrees(np.sqrt(np.mean((rec.q[:, names.index(name)] - q[:, names.index(name)]) ** 2)))
+        assert err < 2.0, (name, err)
+    assert rec.overall_rms_m < 0.002
