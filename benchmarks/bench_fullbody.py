@@ -73,7 +73,8 @@ def run_once(markers: MarkerData) -> dict[str, float]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+    parser.add_argument("--json", type=Path, default=HERE / "results" / "fullbody_analysis.json")
+    args, _ = parser.parse_known_args()  # run_all hands every script the same arguments
     if not (DATA / "STS1.trc").is_file():
         print(f"OpenCap recording not found in {DATA} (set STS_OPENCAP_DIR)")
         return 1
@@ -86,8 +87,9 @@ def main() -> int:
     print_table(f"Full-body analysis of a {DURATION_S:.0f} s recording ({markers.n_frames} frames, 51 markers, 42 DOF), "
                 f"s over {args.repeats} runs; load average {load:.1f}; IK {runs[0]['_evaluations']:.1f} model "
                 f"evaluations per frame, marker residual {runs[0]['_residual_mm']:.1f} mm RMS",
-                ["stage", "median", "min", "max"], rows, HERE / "bench_fullbody.json",
-                {"load_average": load, "frames": markers.n_frames})
+                ["stage", "median", "min", "max"], rows, args.json,
+                {"load_average": load, "frames": markers.n_frames, "duration_s": DURATION_S,
+                 "total_median_s": float(np.median([r["total"] for r in runs]))})
     return 0
 
 

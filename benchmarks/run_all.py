@@ -43,6 +43,11 @@ def goals() -> list[list[str]]:
         median = controller["closed_loop"]["median_us"]["hot daqp"]
         rows.append(["QP solve in C, median over a closed loop through seat-off", "≤ 2 µs", f"{median:.2f} µs",
                      "yes" if median <= 2.0 else "NO"])
+    full = _read("fullbody_analysis.json")
+    if full and "total_median_s" in full:
+        total = full["total_median_s"]
+        rows.append([f"a {full['duration_s']:.0f} s recording analysed with both models (36 DOF and 3-R, files included)",
+                     "< 60 s", f"{total:.1f} s", "yes" if total < 60 else "NO"])
     return rows
 
 
