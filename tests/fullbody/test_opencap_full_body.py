@@ -30,17 +30,23 @@ def analyses(opencap_dir):
 
 
 def test_joint_angles_agree_with_opensim_within_5_degrees(analyses, opencap_dir):
-    _, full = analyses
+    three, full = analyses
     mot = read_mot(opencap_dir / "STS1.mot")
     assert len(mot) == len(full.reconstruction.q)
+    t = three.markers.time_s
+    rising = np.zeros(len(t), dtype=bool)
+    for rise in three.rises:
+        rising |= (t >= rise.onset_s) & (t <= rise.standing_s)
     names = full.model.params.joint_names
-    rms = {}
+    rms, rms_rising = {}, {}
     for name in COMPARED + ("pelvis_list", "pelvis_rotation", "hip_adduction_r", "hip_adduction_l", "lumbar_bending"):
-        ours = full.reconstruction.q[:, names.index(name)]
-        rms[name] = float(np.degrees(np.sqrt(np.mean((ours - mot[name].to_numpy()) ** 2))))
+        error = full.reconstruction.q[:, names.index(name)] - mot[name].to_numpy()
+        rms[name] = float(np.degrees(np.sqrt(np.mean(error**2))))
+        rms_rising[name] = float(np.degrees(np.sqrt(np.mean(error[rising] ** 2))))
     print("RMS vs OpenSim IK, whole record (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rms.items()))
+    print("RMS vs OpenSim IK, over the rises (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rms_rising.items()))
     for name in COMPARED:
-        assert rms[name] <= 5.0, name
+        assert rms[name] <= 5.0 and rms_rising[name] <= 5.0, name
 
 
 def test_marker_residual_within_2_cm_and_every_marker_fitted(analyses):
