@@ -135,3 +135,34 @@ def test_plug_in_gait_markers_choose_their_map_and_see_head_and_wrists():
         err = np.degrees(np.sqrt(np.mean((rec.q[:, names.index(name)] - q[:, names.index(name)]) ** 2)))
         assert err < 2.0, (name, err)
     assert rec.overall_rms_m < 0.002
+
+
+def test_cli_both_models_with_a_plate(rise, tmp_path):
+    """``cosim analyze --model both --forces`` end to end: files, Fig. 4 with the plate, summary."""
+    import json
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    from components.body.analysis.markers import write_trc
+
+    analysis, _, _, markers = rise
+    trc = write_trc(tmp_path / "rise.trc", list(markers.names), markers.positions_m, RATE)
+    plate = analysis.plate
+    pd.DataFrame({"time": plate.time_s, "plate.force_x": plate.wrench[:, 0], "plate.force_y": plate.wrench[:, 1],
+                  "plate.moment_z_ankle": plate.wrench[:, 2]}).to_csv(tmp_path / "plate.csv", index=False)
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "cosim.cli", "analyze", str(trc), "--mass", str(MASS), "--height",
+                             str(HEIGHT), "--forces", str(tmp_path / "plate.csv"), "--model", "both", "--out", str(out)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "full body (36 + 6 DOF)" in result.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    rise_entry = summary["model_comparison"]["rises"][0]
+    assert rise_entry["plate_vs_full_body"]["force_y_rms"]["value"] < 0.01
+    assert summary["plate"] is not None and summary["full_body"]["reconstruction"]["residual_rms_m"]["value"] < 0.003
+    table = pd.read_csv(out / "fullbody_trajectories.csv")
+    assert len(table) == markers.n_frames and "q_knee_angle_r" in table and "moment_z_ankle" in table
+    for name in ("fig4_wrench.png", "fig5_angular_momentum.png", "fullbody_joints.png", "joints.png"):
+        assert (out / name).stat().st_size > 0
