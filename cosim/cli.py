@@ -222,7 +222,7 @@ def cmd_analyze(args) -> int:
     if args.model != "3r":  # checked before anything is computed or written
         from components.fullbody.markermap import load_full_body_map
 
-        full_body_map = load_full_body_map(args.full_body_map)
+        full_body_map = None if args.full_body_map is None else load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
@@ -256,9 +256,12 @@ def cmd_analyze(args) -> int:
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
-        console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
-                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
-                      + ("" if rise.complete else " (cut by the recording's edge: left out of the statistics)"))
+        if rise.complete:
+            console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
+                          f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
+        else:
+            console.print(f"  rise {k}: seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}); cut by the recording's "
+                          "edge: no onset, standing or duration, left out of the statistics")
     for line in compared:
         console.print(f"  compared: {line}")
     console.print(f"results: {out}")
@@ -392,7 +395,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
                    help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
                    "Fig. 4/5 with both models and their differences in summary.json")
-    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: a shipped map that fits the file)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)

@@ -48,7 +48,7 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from components.body.actuators import generator_bounds
+from components.body.actuators import activation_inverse, generator_bounds
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
     TORQUE_LIMIT_PER_KG, Parameter, check_defaults, parameter_checks, validity_code)
@@ -88,8 +88,13 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
     Parameter("actuator_model", "", 0.0,
               "0: saturate at tau_max_* only; 1: also at the body's torque generators at the measured state "
-              "(components.body.actuators, scaled by strength)", 0.0, False, 1.0),
-    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model 1)",
+              "(components.body.actuators, scaled by strength); 2: as 1, and the request inverts the "
+              "generators' activation dynamics", 0.0, False, 2.0),
+    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model >= 1)",
+              0.0, True),
+    Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
+              0.0, True),
+    Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
               0.0, True),
 )
 _INDEX = {p.name: i for i, p in enumerate(PD_PARAMETERS)}
@@ -100,6 +105,13 @@ STATES = (
     Port("q_start_ankle", "rad", 0.0, "posture at the first sample"),
     Port("q_start_knee", "rad", 0.0, "posture at the first sample"),
     Port("q_start_hip", "rad", 0.0, "posture at the first sample"),
+    Port("activation_ext_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_ext_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("activation_flex_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
+    Port("last_sample_time", "s", 0.0, "time of the previous sample"),
 )
 DIAGNOSTIC_OUTPUTS = (
     Port("q_ref_ankle", "rad", 0.0, "reference posture"),
@@ -274,8 +286,18 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     code = validity_code(p, PD_PARAMETERS)
     tau = ca.if_else(code > 0, ca.DM.zeros(3), tau)
     saturated = ca.if_else(ca.mmax(ca.fmax(command - high, low - command)) > 0, 1, 0)
-    x_next = ca.vertcat(1.0, start, q_start)
-    y = ca.vertcat(tau, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
+    # With actuator_model 2 the request inverts the generators' activation dynamics.
+    lag = p[_INDEX["actuator_model"]] > 1.5
+    h = t - x[11]
+    stepping = ca.logic_and(ca.logic_not(first), h > 1e-9)
+    strength, t_on, t_off = p[_INDEX["strength"]], p[_INDEX["activation_time_s"]], p[_INDEX["deactivation_time_s"]]
+    inverted, estimate = activation_inverse(tau, q, dq, x[5:11], ca.fmax(h, 1e-9), strength, body.params, t_on, t_off)
+    _, at_rest = activation_inverse(tau, q, dq, ca.DM.zeros(6), 1e3, strength, body.params, t_on, t_off)
+    request = ca.if_else(ca.logic_and(lag, stepping), inverted, tau)
+    request = ca.if_else(code > 0, ca.DM.zeros(3), request)
+    estimate = ca.if_else(lag, ca.if_else(stepping, estimate, at_rest), ca.DM.zeros(6))
+    x_next = ca.vertcat(1.0, start, q_start, estimate, t)
+    y = ca.vertcat(request, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
                    ca.if_else(changed, 1, 0), code, ca.if_else(code > 0, float("nan"), 0.0))
     return ca.Function("pd_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 
@@ -517,28 +539,33 @@ def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         solved by the body's own :func:`~components.body.plant.seated_start`); None: the body's
         default. At run time the path starts from the posture at the first sample.
     plan : bool
-        Run :func:`plan_rise` for this model (else the table's path defaults).
+        Run :func:`plan_rise` for this model (else the table's path defaults, also kept, and said in
+        the description, when no plan converges from this start).
     """
     model = controller_body(mass_kg, height_m, table, body)
     gain = lqr_gain(model, position_tolerance_rad, velocity_tolerance_rad_s, torque_budget_nm)
     defaults = {name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()}
-    margin = None
+    margin, unplanned = None, ""
     if plan:
         onset = (parameters or {}).get("onset_s", PD_PARAMETERS[_INDEX["onset_s"]].default)
         start = planned_start(model.params, seat_height_m=seat_height_m, trunk_angle_rad=trunk_angle_rad,
                               knee_angle_rad=knee_angle_rad, ankle_behind_knee_m=ankle_behind_knee_m,
                               seat_height_knee_fraction=seat_height_knee_fraction, seat_depth_m=seat_depth_m)
         result = _nominal_plan(model.params, tuple(float(v) for v in start), onset)
-        if not result.converged:
-            raise RuntimeError(f"no path keeps the planned ZMP of this model inside its foot "
-                               f"(margin {result.zmp_margin_m:.3f} m)")
-        defaults.update(result.parameters)
-        margin = result.zmp_margin_m
+        if result.converged:
+            defaults.update(result.parameters)
+            margin = result.zmp_margin_m
+        else:
+            # A start no path keeps the ZMP in the foot from (SLSQP ends infeasible): the FMU
+            # keeps the table's path, which starts from the posture it measures, and says so;
+            # whether the body then stands is the run's to show, not the build's to refuse.
+            unplanned = (f", no plan kept the ZMP in the foot from this start (SLSQP margin "
+                         f"{result.zmp_margin_m:.3f} m): the table's path")
     defaults.update(parameters or {})
     check_defaults(defaults, PD_PARAMETERS)
     ports = tuple(r.port(defaults.get(r.name)) for r in PD_PARAMETERS)
     poles = closed_loop_poles(model, gain)
-    planned = f", planned ZMP margin {margin:.3f} m" if margin is not None else ""
+    planned = (f", planned ZMP margin {margin:.3f} m" if margin is not None else "") + unplanned
     return FmuSpec(
         model_name=model_name,
         step=make_step(model, gain),
