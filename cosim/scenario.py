@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -342,6 +343,27 @@ def _expanded_size(root: yaml.Node) -> int:
     return sizes.get(id(root), 0)
 
 
+_QUOTED_OR_COMMENT = re.compile(r"""'(?:[^']|'')*'|"(?:[^"\\]|\\.)*"|(?:^|(?<=\s))#[^\n]*""", re.MULTILINE)
+
+
+def flow_depth(text: str) -> int:
+    """Deepest nesting of ``[`` and ``{`` in ``text`` (quoted strings and comments skipped).
+
+    Checked before parsing: PyYAML scans a deep flow collection in quadratic time before it
+    can report anything.
+    """
+    if text.count("[") + text.count("{") <= MAX_YAML_DEPTH:
+        return 0
+    import numpy as np
+
+    bare = _QUOTED_OR_COMMENT.sub("", text).encode("utf-8", "surrogateescape")
+    codes = np.frombuffer(bare, dtype=np.uint8)
+    steps = ((codes == ord("[")) | (codes == ord("{"))).astype(np.int64) - ((codes == ord("]")) | (codes == ord("}")))
+    level = np.cumsum(steps)
+    # a closer without its opener does not go below the top level
+    return int((level - np.minimum(np.minimum.accumulate(level), 0)).max(initial=0))
+
+
 def _compose_bounded(self: _UniqueKeyLoader, parent, index):
     """Compose a node, refusing nesting beyond :data:`~cosim.limits.MAX_YAML_DEPTH` levels."""
     depth = getattr(self, "_depth", 0)
@@ -380,6 +402,8 @@ def load_raw(path: str | Path) -> dict:
         raise ScenarioError(source, "", "file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read the file ({exc.__class__.__name__})") from None
+    if flow_depth(text) > MAX_YAML_DEPTH:
+        raise ScenarioError(source, "", f"not accepted: nested more than {MAX_YAML_DEPTH} levels deep")
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except AliasBomb as exc:

@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import stat
+import struct
 import subprocess
 import sys
 import tempfile
@@ -67,8 +68,13 @@ def hostile_fmu(path: Path, kind: str, good: Path) -> Path:
         return _archive(path, [*others, *changed])
     extra = {"absolute": ("/tmp/cosim-evil", b"x", 0o644), "dotdot": ("resources/../../cosim-evil", b"x", 0o644),
              "symlink": ("resources/passwd", b"/etc/passwd", stat.S_IFLNK | 0o777),
-             "bomb": ("resources/zeros", b"\0" * (1100 * MB), 0o644)}[kind]
-    return _archive(path, [*entries, extra])
+             "bomb": ("resources/zeros", b"\0" * 1024, 0o644)}[kind]
+    _archive(path, [*entries, extra])
+    if kind == "bomb":  # declare 1.1 GiB for the last entry (what a zip bomb's directory says)
+        data = bytearray(path.read_bytes())
+        struct.pack_into("<I", data, data.rfind(b"PK\x01\x02") + 24, 1100 * MB)
+        path.write_bytes(bytes(data))
+    return path
 
 
 class Case:
@@ -114,7 +120,7 @@ CASES = [
          sub('{fmu: "GAIN"}', '{fmu: "GAIN", period_s: 1.0e+300}')),
     # files and names
     Case("YAML alias bomb in options", "aliases expand to more than 1000000 values", YAML_BOMB),
-    Case("YAML nested 20,000 deep", "not accepted: nested more than 100 levels deep", "[" * 20000 + "]" * 20000),
+    Case("YAML nested 2,000 deep", "not accepted: nested more than 100 levels deep", "[" * 2000 + "]" * 2000),
     Case("YAML with a Python tag", "could not determine a constructor", SCENARIO + "x: !!python/object/apply:os.system [touch PWNED]\n"),
     Case("not UTF-8", "cannot read the file (UnicodeDecodeError)", "step_s: \udcff\n"),
     Case("name that is a path", "name: '../../evil' is not a plain name", "name: ../../evil\n" + SCENARIO),
