@@ -151,10 +151,10 @@ def cmd_info(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .validate import validate_fmu_file
+    from .validate import validate_fmu_supervised
 
     console = _console(args.quiet)
-    problems = validate_fmu_file(Path(args.fmu))
+    problems = validate_fmu_supervised(Path(args.fmu), args.timeout)
     for problem in problems:
         print(f"{args.fmu}: {problem}", file=sys.stderr)
     if problems:
@@ -356,6 +356,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = verbs.add_parser("validate", help="check an FMU (fmpy validation and our own checks)")
     p.add_argument("fmu")
+    p.add_argument("--timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="wall-clock limit of the smoke run (default 60 s)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_validate)
 

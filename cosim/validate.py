@@ -66,3 +66,35 @@ def validate_fmu_file(path: Path) -> list[str]:
     finally:
         component.terminate()
     return []
+
+
+def validate_fmu_supervised(path: Path, timeout_s: float = 60.0) -> list[str]:
+    """:func:`validate_fmu_file` in a supervised child process (see :mod:`cosim.supervise`).
+
+    The smoke run executes the FMU's code: a crash, an ``exit()`` or a hang in it becomes one
+    problem line instead of ending (or stalling) ``cosim validate``.
+    """
+    import json
+
+    from .errors import RunInterrupted, ScenarioError
+    from .supervise import run_root, supervise
+
+    if not timeout_s > 0 or timeout_s == float("inf"):
+        raise ScenarioError("--timeout", str(timeout_s), "expected a positive number of seconds")
+    with run_root() as root:
+        def run(_watch) -> None:
+            (root / "problems.json").write_text(json.dumps(validate_fmu_file(path)))
+
+        report = supervise(run, root, timeout_s)
+        if report.get("interrupted"):
+            raise RunInterrupted("interrupted")
+        if report.get("timeout"):
+            return [f"smoke run did not return within {timeout_s:g} s (the FMU hangs)"]
+        if "signal" in report:
+            return [f"smoke run crashed (signal {report['signal']})"]
+        if "exit_status" in report:
+            return [f"the FMU exited (status {report['exit_status']}) during the smoke run"]
+        outcome = report.get("outcome") or {}
+        if outcome.get("status") != "complete":
+            return [outcome.get("message", "smoke run failed")]
+        return json.loads((root / "problems.json").read_text())

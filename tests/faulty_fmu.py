@@ -27,7 +27,7 @@ typedef struct { double r[4]; const fmi2CallbackFunctions *cb; fmi2String name; 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     M *m = calloc(1, sizeof(M));
-    m->r[0] = 1.0; m->r[3] = 0.005; m->cb = cb; m->name = name;
+    m->r[0] = 1.0; m->r[2] = MODE_START; m->r[3] = AT_START; m->cb = cb; m->name = name;
     return m;
 }
 void fmi2FreeInstance(fmi2Component c) { free(c); }
@@ -106,17 +106,25 @@ MODEL_DESCRIPTION = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def build_faulty_fmu(folder: Path) -> Path:
-    """Compile and zip the faulty FMU into ``folder``; returns ``faulty.fmu``."""
+def build_faulty_fmu(folder: Path, mode: int = 0, at_s: float = 0.005) -> Path:
+    """Compile and zip the faulty FMU into ``folder``; returns ``faulty.fmu``.
+
+    ``mode`` and ``at_s`` are the start values of the parameters (what ``cosim validate``'s
+    smoke run uses).
+    """
     import fmpy
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "faulty.c").write_text(SOURCE)
     include = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{include}", "faulty.c", "-o", "faulty.so", "-lm"],
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", f"-I{include}", f"-DMODE_START={mode}", f"-DAT_START={at_s!r}",
+                    "faulty.c", "-o", "faulty.so", "-lm"],
                    cwd=folder, check=True, capture_output=True)
     path = folder / "faulty.fmu"
+    description = MODEL_DESCRIPTION.replace('causality="parameter" variability="fixed"><Real start="0"/>',
+                                            f'causality="parameter" variability="fixed"><Real start="{mode}"/>')
+    description = description.replace('<Real start="0.005"/>', f'<Real start="{at_s!r}"/>')
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("modelDescription.xml", MODEL_DESCRIPTION)
+        archive.writestr("modelDescription.xml", description)
         archive.write(folder / "faulty.so", "binaries/linux64/faulty.so")
     return path

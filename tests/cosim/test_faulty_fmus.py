@@ -188,3 +188,18 @@ def test_ctrl_c_in_process_keeps_the_results_so_far(tmp_path, kernel):
         run_scenario(scenario, tmp_path, "s", tmp_path / "out", kernel=kernel)
     info = json.loads((tmp_path / "out" / "run.json").read_text())
     assert info["status"] == "interrupted" and info["rows_recorded"] == 5
+
+
+@pytest.mark.parametrize("mode, problem", [(0, None), (1, "smoke run failed: component 'validate': fmi2DoStep returned Error"),
+                                           (3, "smoke run crashed (signal 11)"), (5, "the FMU exited (status 3) during the smoke run"),
+                                           (6, "smoke run did not return within 1 s (the FMU hangs)")])
+def test_validate_survives_the_fmu_it_checks(mode, problem, tmp_path, private_tmp, capsys):
+    from faulty_fmu import build_faulty_fmu
+
+    fmu = build_faulty_fmu(tmp_path / "fmu", mode=mode, at_s=0.0)
+    code = main(["validate", str(fmu), "--timeout", "1"])
+    err = capsys.readouterr().err.strip()
+    if problem is None:
+        assert code == 0 and err == ""
+    else:
+        assert code == 2 and len(err.splitlines()) == 1 and err.startswith(f"{fmu}: {problem}"), err
