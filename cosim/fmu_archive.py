@@ -13,7 +13,7 @@ import stat
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from .limits import MAX_FMU_ENTRIES, MAX_FMU_UNPACKED_BYTES, byte_size
+from .limits import MAX_FMU_ENTRIES, MAX_FMU_UNPACKED_BYTES, MAX_MODEL_DESCRIPTION_BYTES, byte_size
 
 
 class ArchiveError(ValueError):
@@ -39,6 +39,9 @@ def check_fmu_archive(path: str | Path) -> None:
             raise ArchiveError(f"entry '{name}' points outside the archive ('..')")
         if stat.S_ISLNK(entry.external_attr >> 16):
             raise ArchiveError(f"entry '{name}' is a symbolic link")
+        if unix == "modelDescription.xml" and entry.file_size > MAX_MODEL_DESCRIPTION_BYTES:
+            raise ArchiveError(f"entry '{name}' is {byte_size(entry.file_size)} "
+                               f"(at most {byte_size(MAX_MODEL_DESCRIPTION_BYTES)}: it is parsed whole)")
         total += entry.file_size
         if total > MAX_FMU_UNPACKED_BYTES:
             raise ArchiveError(f"unpacks to more than {byte_size(MAX_FMU_UNPACKED_BYTES)} (at entry '{name}')")

@@ -26,6 +26,8 @@ MAX_YAML_NODES = 1_000_000
 
 #: Unpacked size of an FMU archive (all entries): beyond it the archive is refused, unopened.
 MAX_FMU_UNPACKED_BYTES = 1024**3
+#: Size of an FMU's ``modelDescription.xml`` (parsed whole, before anything else).
+MAX_MODEL_DESCRIPTION_BYTES = 64 * 1024**2
 #: Entries of an FMU archive.
 MAX_FMU_ENTRIES = 10_000
 
