@@ -77,7 +77,8 @@ def test_forgetting_the_solver_library_fails_the_build_with_a_hint(tmp_path):
     spec = dataclasses.replace(qp_spec(), static_libraries=())
     with pytest.raises(RuntimeError, match="add it to static_libraries"):
         build_fmu(spec, tmp_path)
-    assert list(tmp_path.iterdir()) == []
+    # nothing half-built is left; the cache's lock folder (cosim/filelock.py) may stay
+    assert [p for p in tmp_path.iterdir() if p.name != ".locks"] == []
 
 
 def test_fmu_matches_casadi_in_python(qp_fmu, slave_factory):
