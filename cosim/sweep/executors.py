@@ -294,15 +294,16 @@ class DaskExecutor(Executor):
             for future in done:
                 task, submitted = inflight.pop(future)
                 started = self._started.pop(task.key, None)
-                if future.status == "finished":
-                    yield future.result()
+                outcome, error = _settled(future)
+                if outcome is not None:
+                    yield outcome
                     continue
-                error = future.exception()
-                if isinstance(error, KilledWorker):
+                if error is None or isinstance(error, KilledWorker):  # lost with its worker
                     if started is None and attempts[task.key] < 3:
                         queue.appendleft(task)  # it was only queued on the dead worker
                         continue
-                    pid = started[2] if started else error.last_worker.pid
+                    last = getattr(error, "last_worker", None)
+                    pid = started[2] if started else getattr(last, "pid", None)
                     yield failed(task, self._death_reason(pid), started[0] if started else submitted)
                 else:
                     yield failed(task, f"{type(error).__name__}: {error}".splitlines()[0], submitted)
@@ -331,6 +332,26 @@ def check_executor(kind: str, workers: int | None = None, scheduler: str | None 
         raise ScenarioError("--executor", kind, "unknown executor (serial, local, dask)")
     if kind == "dask" and not scheduler:
         raise ScenarioError("--executor", kind, "the dask executor needs --scheduler ADDRESS")
+
+
+def _settled(future) -> tuple[RunOutcome | None, BaseException | None]:
+    """A done future's outcome, or its error (None when it was lost or cancelled with its worker).
+
+    Two workers dying at once can leave a future whose status moves while it is read; any
+    surprise here is taken as "lost", never raised into the sweep.
+    """
+    import asyncio
+
+    try:
+        if future.status == "finished":
+            return future.result(), None
+        if future.status == "error":
+            return None, future.exception()
+    except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001 - see above
+        from distributed.scheduler import KilledWorker
+
+        return None, exc if isinstance(exc, KilledWorker) else None
+    return None, None
 
 
 def make_executor(kind: str, workers: int | None = None, scheduler: str | None = None) -> Executor:
