@@ -50,7 +50,7 @@ class Parameter:
 QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("variant", "", VARIANT_DEFAULT,
               "0: default law (with the additions needed to rise), 1: paper-faithful law", 0.0, False, 1.0),
-    Parameter("momentum_amplitude", "", 0.025,
+    Parameter("momentum_amplitude", "", 0.045,
               "sigmoid amplitude of the desired rate of angular momentum at the CoM, in body weight x height", 0.0),
     Parameter("momentum_onset_s", "s", 0.2, "start of the sigmoid (time since the first sample)", 0.0),
     Parameter("momentum_duration_s", "s", 0.4, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
@@ -74,7 +74,7 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("foot_friction", "", 0.8, "foot-ground Coulomb friction coefficient (default law)", 0.0, True),
     Parameter("cop_margin_m", "m", 0.02,
               "default law: the planned CoP stays this far inside the heel and the toe", 0.0, False, 0.05),
-    Parameter("seat_release_com_offset_m", "m", 0.04,
+    Parameter("seat_release_com_offset_m", "m", 0.0,
               "default law: release point of the seat, ahead of the heel plus cop_margin_m: the seat "
               "carries at least the share of the weight the feet could not carry with their CoP there"),
     Parameter("seat_release_force_n", "N", 1.0,

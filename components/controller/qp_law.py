@@ -56,10 +56,11 @@ from components.controller.references import minimum_jerk, sigmoid
 
 N_VARIABLES = 8
 N_ROWS = 17
-#: Joint range the default law keeps (rad): no knee hyperextension, hip within its range.
+#: Joint range the default law keeps (rad): no knee hyperextension, hip within its range
+#: (flexion up to 132°, inside the human 135° the sit-to-stand's validity checks hold a run to).
 KNEE_MIN_RAD = 0.0
 HIP_MAX_RAD = 0.3
-HIP_MIN_RAD = -2.8
+HIP_MIN_RAD = -2.3
 JOINT_LIMIT_RATE = 10.0
 #: Damping of Λ₁ = (A M⁻¹ Aᵀ)†, relative to the mean joint inertia (the momentum task is
 #: never singular: A has the body's inertia in it).
