@@ -215,12 +215,14 @@ def cmd_analyze(args) -> int:
             anterior = ()
         if len(anterior) != 3:
             raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
+    if args.max_gap_frames < 0:
+        raise ScenarioError("--max-gap-frames", str(args.max_gap_frames), "expected a number of frames >= 0")
     options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
                               table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
     if args.model != "3r":  # checked before anything is computed or written
         from components.fullbody.markermap import load_full_body_map
 
-        full_body_map = load_full_body_map(args.full_body_map)
+        full_body_map = None if args.full_body_map is None else load_full_body_map(args.full_body_map)
     out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
     try:
         analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
@@ -254,9 +256,12 @@ def cmd_analyze(args) -> int:
     console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
                   f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
     for k, rise in enumerate(analysis.rises, start=1):
-        console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
-                      f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s"
-                      + ("" if rise.complete else " (cut by the recording's edge: left out of the statistics)"))
+        if rise.complete:
+            console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
+                          f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
+        else:
+            console.print(f"  rise {k}: seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}); cut by the recording's "
+                          "edge: no onset, standing or duration, left out of the statistics")
     for line in compared:
         console.print(f"  compared: {line}")
     console.print(f"results: {out}")
@@ -318,8 +323,16 @@ def _trust_argument(p: argparse.ArgumentParser) -> None:
                    "never a module:Class the file names (see docs/scenarios.md, trust)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line, like every other error (exit code 2)."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
+    top = _Parser(prog="cosim", description="Co-simulation of FMI components from YAML scenarios.")
     verbs = top.add_subparsers(dest="verb", required=True)
 
     p = verbs.add_parser("run", help="run a scenario and write its results")
@@ -382,7 +395,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
                    help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
                    "Fig. 4/5 with both models and their differences in summary.json")
-    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: the shipped OpenCap map)")
+    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: a shipped map that fits the file)")
     p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_analyze)
@@ -407,7 +420,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error, already printed as one line (2)
+        return exc.code if isinstance(exc.code, int) else 2
     if getattr(args, "only_registered", False):
         from .trust import ONLY_REGISTERED_ENV
 

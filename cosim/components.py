@@ -19,6 +19,7 @@ import json
 import os
 import shutil
 import tempfile
+import uuid
 from collections.abc import Mapping, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .component import Component, ComponentError, Variable
+from .filelock import locked
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -79,6 +81,7 @@ class FmuComponent(Component):
             raise ComponentError(f"{self.path}: FMI {self.description.fmiVersion} is not supported (FMI 2.0 CS only)")
         if self.description.coSimulation is None:
             raise ComponentError(f"{self.path}: not a Co-Simulation FMU")
+        self._check_binary()
         self._fmi_vars = list(self.description.modelVariables)
         self._variables = [
             Variable(
@@ -102,6 +105,20 @@ class FmuComponent(Component):
     def variables(self) -> Sequence[Variable]:
         return self._variables
 
+    def _check_binary(self) -> None:
+        """A shared library for this platform is in the archive (refused before any set-up)."""
+        import zipfile
+
+        from fmpy import platform, sharedLibraryExtension
+
+        binary = f"binaries/{platform}/{self.description.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+        with zipfile.ZipFile(self.path) as archive:
+            names = archive.namelist()
+        if binary not in names:
+            shipped = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            raise ComponentError(f"{self.path}: no binary for this platform ({binary}; the FMU has "
+                                 f"{', '.join(shipped) or 'no binaries'})")
+
     def fingerprint(self) -> str:
         return file_sha256(self.path)
 
@@ -117,12 +134,16 @@ class FmuComponent(Component):
         self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="cosim-fmu-"))
         _EXTRACTED.add(self._unzipped)
         cs = self.description.coSimulation
-        self._slave = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self._unzipped,
-            modelIdentifier=cs.modelIdentifier,
-            instanceName=self.instance_name,
-        )
+        try:
+            self._slave = FMU2Slave(
+                guid=self.description.guid,
+                unzipDirectory=self._unzipped,
+                modelIdentifier=cs.modelIdentifier,
+                instanceName=self.instance_name,
+            )
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions for a library that does not load
+            detail = str(exc).rsplit(". ", 1)[-1].replace(f"{self._unzipped}/", "")
+            raise ComponentError(f"component '{self.instance_name}': its binary does not load ({detail})") from None
 
         def sink(status: int, category: str, message: str) -> None:
             self._log.append(f"[{_STATUS.get(status, status)}] {message.strip()}")
@@ -350,17 +371,32 @@ def builtin_fmu(name: str, options: Mapping[str, Any] | None = None, out_dir: Pa
     except (TypeError, ValueError):  # options that JSON cannot spell: no shortcut, just build
         key_text = None
     index = out_dir / "builtin-index" / f"{hashlib.sha256(key_text.encode()).hexdigest()[:24]}.json" if key_text else None
-    if index is not None and index.is_file():
-        cached = Path(json.loads(index.read_text())["fmu"])
-        if cached.is_file():
+    cached = _indexed(index)
+    if cached is not None:
+        return cached
+    # one process builds (a spec can take many seconds); the others wait and take its FMU
+    with locked(out_dir, f"builtin {key_text or name}"):
+        cached = _indexed(index)
+        if cached is not None:
             return cached
-    path = Path(ep.load()(out_dir, **options))
-    if index is not None:
-        index.parent.mkdir(parents=True, exist_ok=True)
-        tmp = index.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fmu": str(path.resolve()), "name": name, "options": options}))
-        os.replace(tmp, index)
+        path = Path(ep.load()(out_dir, **options))
+        if index is not None:
+            index.parent.mkdir(parents=True, exist_ok=True)
+            tmp = index.with_suffix(f".{uuid.uuid4().hex}.tmp")
+            tmp.write_text(json.dumps({"fmu": str(path.resolve()), "name": name, "options": options}))
+            os.replace(tmp, index)
     return path
+
+
+def _indexed(index: Path | None) -> Path | None:
+    """The FMU an index entry names, if the entry is readable and the file still there."""
+    if index is None:
+        return None
+    try:
+        cached = Path(json.loads(index.read_text())["fmu"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return cached if cached.is_file() else None
 
 
 def native_class(reference: str) -> type[Component]:
