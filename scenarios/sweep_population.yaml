@@ -33,6 +33,7 @@ group:
                   ankle_behind_knee_m: $ankle_behind_knee_m}
 metrics:
   outcome: outcome
+  motion: motion
   stood_up: stood_up
   rise_time_s: rise_time_s
   seat_off_fraction: seat_off_fraction

@@ -29,6 +29,7 @@ group:
                   ankle_behind_knee_m: $ankle_behind_knee_m}
 metrics:
   outcome: outcome
+  motion: motion
   rise_time_s: rise_time_s
   peak_knee_extensor_torque_nm_per_kg: peak_knee_extensor_torque_nm_per_kg
   peak_hip_extensor_torque_nm_per_kg: peak_hip_extensor_torque_nm_per_kg

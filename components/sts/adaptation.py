@@ -26,13 +26,15 @@ EXPECTED = {
 SEAT_AXIS = "seat_knee_fraction"
 
 
-def slopes(table: pd.DataFrame, covariates: list[str], facet: str = "controller") -> pd.DataFrame:
+def slopes(table: pd.DataFrame, covariates: list[str], facet: str = "controller", stood_by: str = "outcome") -> pd.DataFrame:
     """One row per facet and metric: slope per unit of seat fraction, its standard error, runs, agreement.
 
-    ``covariates`` are the other numeric axes (held fixed by the fit).
+    ``covariates`` are the other numeric axes (held fixed by the fit). Runs count whose
+    ``stood_by`` column is ``"stood"``: ``outcome`` (a valid rise) or ``motion`` (the body
+    stood, whatever the validity checks found).
     """
     rows = []
-    stood = table[table["outcome"] == "stood"] if "outcome" in table else table
+    stood = table[table[stood_by] == "stood"] if stood_by in table else table
     for value, group in (stood.groupby(facet) if facet in stood else [("all", stood)]):
         for metric, sign in EXPECTED.items():
             data = group[[SEAT_AXIS, *covariates, metric]].dropna().astype(float)
@@ -53,9 +55,13 @@ def slopes(table: pd.DataFrame, covariates: list[str], facet: str = "controller"
 def main(folder: str) -> None:
     table = pd.read_parquet(Path(folder) / "table.parquet")
     covariates = [c for c in ("height_m", "bmi", "ankle_behind_knee_m") if c in table and table[c].nunique() > 1]
-    result = slopes(table, covariates)
-    print(f"slopes per unit of seat height / knee height (other axes held: {', '.join(covariates) or 'none'})")
-    print(result.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    for stood_by in ("outcome", "motion"):
+        if stood_by not in table:
+            continue
+        result = slopes(table, covariates, stood_by=stood_by)
+        print(f"slopes per unit of seat height / knee height, runs whose {stood_by} is stood "
+              f"(other axes held: {', '.join(covariates) or 'none'})")
+        print(result.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
 
 
 if __name__ == "__main__":
