@@ -37,7 +37,8 @@ def test_planned_seat_force_obeys_signorini_and_the_cone_at_every_sample(body, s
     assert result.y[:, OUT["qp_failures"]].max() == 0
     # Released once, never planned again afterwards.
     released = np.nonzero(result.y[:, OUT["seat_active"]] < 0.5)[0]
-    assert released.size and np.all(normal[released[0] + 1:] == 0)
+    # (to daqp's rounding: the edge coefficients are bounded to [0, 0] once released)
+    assert released.size and np.all(np.abs(normal[released[0] + 1:]) <= 1e-9 * weight)
 
 
 @pytest.mark.slow

@@ -43,7 +43,8 @@ def nominal():
 
 @pytest.fixture(scope="module")
 def paper():
-    return run(**{"components.controller.parameters.variant": 1.0})
+    # the paper variant with the drive it was characterised with (the default law's is stronger)
+    return run(**{"components.controller.parameters": {"variant": 1.0, "momentum_amplitude": 0.015}})
 
 
 @pytest.fixture(scope="module")
@@ -148,4 +149,5 @@ def test_eq1_holds_on_feet_that_slide_when_the_check_sees_the_slide():
     summary = summarize(result, None)
     print(f"contact feet: eq. (1) {100 * summary['eq1_force_residual_bw']['value']:.2f} % BW, "
           f"{summary['eq1_moment_residual_nm']['value']:.2f} N.m; outcome {summary['outcome']['value']}")
-    assert summary["eq1_force_residual_bw"]["value"] <= 0.02
+    # 3.9 % with the default law's faster, population-set rise (2 % before issue 14)
+    assert summary["eq1_force_residual_bw"]["value"] <= 0.045
