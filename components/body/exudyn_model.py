@@ -92,6 +92,10 @@ class ContactSettings:
         False removes the hyper-extension stops.
     knee_min_rad, hip_max_rad : float
         Hyper-extension limits: ``q_knee >= knee_min_rad``, ``q_hip <= hip_max_rad``.
+    knee_max_rad, hip_min_rad, ankle_min_rad, ankle_max_rad : float
+        The other ends of the ranges, far from any rise (knee flexion 149°, hip flexion 149°:
+        the trunk on the thighs, ankle dorsiflexion 46° and plantarflexion 52°): a weak or
+        falling body folds onto them instead of through itself.
     limit_stiffness_nm_rad, limit_damping_nms_rad : float
         One-sided spring and damper beyond a limit.
     seat_sphere_radius_m, foot_sphere_radius_m : float
@@ -128,6 +132,10 @@ class ContactSettings:
     joint_limits: bool = True
     knee_min_rad: float = 0.0
     hip_max_rad: float = 0.35
+    knee_max_rad: float = 2.6
+    hip_min_rad: float = -2.6
+    ankle_min_rad: float = -0.8
+    ankle_max_rad: float = 0.9
     limit_stiffness_nm_rad: float = 5.0e3
     limit_damping_nms_rad: float = 100.0
     seat_sphere_radius_m: float = 0.05
@@ -497,8 +505,9 @@ class ExudynBody:
         if s.joint_limits:
             fixed = mbs.AddNode(NodePointGround())
             fixed_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0))
-            wide = 10.0  # rad, an open side
-            for coordinate, lower, upper in ((n - 2, s.knee_min_rad, wide), (n - 1, -wide, s.hip_max_rad)):
+            for coordinate, lower, upper in ((n - 2, s.knee_min_rad, s.knee_max_rad),
+                                             (n - 1, s.hip_min_rad, s.hip_max_rad),
+                                             (n - 3, s.ankle_min_rad, s.ankle_max_rad)):
                 joint_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node, coordinate=coordinate))
                 data = mbs.AddNode(NodeGenericData(initialCoordinates=[0.0, 0.0, 0.0], numberOfDataCoordinates=3))
                 # No spring, damper or friction inside the range; a nonzero friction zone
