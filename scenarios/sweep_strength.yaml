@@ -50,9 +50,10 @@ metrics:
   knee_share: >-
     peak("body.tau_actual_knee") / (peak("body.tau_actual_knee") + peak("body.tau_actual_hip"))
   torque_at_limit_s: check_torque_at_limit_s
-  # a failed rise: back on the chair at the end, or fallen (head below 1 m)
+  # how the motion ended (stood, sat_back, fell, ...) whatever the validity checks say, and
+  # whether the body is back on the chair at the end
+  motion: motion
   back_on_chair: final("body.chair_contact") > 0.5
-  fallen: final("body.head_y") < 1.0
   qp_failures: get("qp_failures")
   upright_at_end: >-
     abs(final("body.q_knee")) < 0.1745 and abs(final("body.q_hip")) < 0.1745
@@ -63,4 +64,4 @@ success: stood_up and upright_at_end and physically_valid
 map:
   x: strength
   y: seat_height_m
-  metrics: [success, rise_time_s, peak_trunk_flexion_deg, knee_share, back_on_chair, fallen]
+  metrics: [success, rise_time_s, peak_trunk_flexion_deg, knee_share, back_on_chair, torque_at_limit_s]
