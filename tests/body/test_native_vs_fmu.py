@@ -23,8 +23,8 @@ def body_fmu(tmp_path_factory):
     return build_body_fmu(tmp_path_factory.mktemp("body_fmu"), foot_model="welded", integrator="rk4")
 
 
-def run_native(parameters, duration_s):
-    body = BodyComponent(foot_model="welded", integrator="rk4")
+def run_native(parameters, duration_s, **options):
+    body = BodyComponent(foot_model="welded", integrator="rk4", **options)
     body.setup(0.0, parameters)
     inputs = np.array([body.reference(n) for n in INPUT_NAMES])
     outputs = np.array([body.reference(n) for n in OUTPUT_NAMES])
@@ -92,3 +92,15 @@ def test_fmu_build_is_cached_by_its_sources_and_options(body_fmu):
 def test_fmu_rejects_unknown_build_options(tmp_path):
     with pytest.raises(ValueError, match="unknown body FMU option"):
         build_body_fmu(tmp_path, feet="welded")
+
+
+def test_fmu_with_torque_generators_equals_the_native_component(tmp_path):
+    """The generators (envelope data file, activation) travel inside the FMU: same outputs."""
+    path = build_body_fmu(tmp_path, foot_model="welded", integrator="rk4", actuator="generators")
+    parameters = {"mass_kg": 80.0, "height_m": 1.80, "strength": 0.6}
+    static, native = run_native(parameters, 0.5, actuator="generators")
+    held, fmu = run_fmu(path, parameters, static, 0.5)
+    scale = np.maximum(np.abs(native), 1.0)
+    assert np.all(np.abs(fmu - native) <= 1e-12 * scale)
+    applied = native[:, OUTPUT_NAMES.index("tau_actual_knee")]
+    assert np.abs(applied - np.array([torque_profile(static, k * STEP_S)[1] for k in range(len(applied))])).max() > 1.0
