@@ -60,6 +60,11 @@ def hostile_fmu(path: Path, kind: str, good: Path) -> Path:
     """The valid FMU ``good`` with one hostile entry added."""
     with zipfile.ZipFile(good) as archive:
         entries = [(i.filename, archive.read(i), i.external_attr >> 16) for i in archive.infolist()]
+    if kind in ("nobinary", "badbinary"):
+        binaries = [e for e in entries if e[0].startswith("binaries/")]
+        others = [e for e in entries if not e[0].startswith("binaries/")]
+        changed = [] if kind == "nobinary" else [(name, b"not a shared library", mode) for name, _, mode in binaries]
+        return _archive(path, [*others, *changed])
     extra = {"absolute": ("/tmp/cosim-evil", b"x", 0o644), "dotdot": ("resources/../../cosim-evil", b"x", 0o644),
              "symlink": ("resources/passwd", b"/etc/passwd", stat.S_IFLNK | 0o777),
              "bomb": ("resources/zeros", b"\0" * (1100 * MB), 0o644)}[kind]
@@ -105,8 +110,22 @@ CASES = [
     Case("infinite parameter", "components.g.parameters.k: Input should be a finite number",
          sub('{fmu: "GAIN"}', '{fmu: "GAIN", parameters: {k: .inf}}')),
     Case("override to infinity", "duration_s: Input should be a finite number", SCENARIO, ("--set", "duration_s=.inf")),
+    Case("component period 1e300", "components.g.period_s: 1e+300 s is more than 1e+09 steps",
+         sub('{fmu: "GAIN"}', '{fmu: "GAIN", period_s: 1.0e+300}')),
     # files and names
     Case("YAML alias bomb in options", "aliases expand to more than 1000000 values", YAML_BOMB),
+    Case("YAML nested 20,000 deep", "not accepted: nested more than 100 levels deep", "[" * 20000 + "]" * 20000),
+    Case("YAML with a Python tag", "could not determine a constructor", SCENARIO + "x: !!python/object/apply:os.system [touch PWNED]\n"),
+    Case("not UTF-8", "cannot read the file (UnicodeDecodeError)", "step_s: \udcff\n"),
+    Case("name that is a path", "name: '../../evil' is not a plain name", "name: ../../evil\n" + SCENARIO),
+    Case("sweep name that is a path", "name: '/tmp/evil' is not a plain name", sweep="name: /tmp/evil\n" + SWEEP),
+    Case("sweep with 0 workers", "--workers: 0: expected 1 to 64", sweep=SWEEP, args=("--workers", "0")),
+    Case("sweep with 10,000 workers", "--workers: 10000: expected 1 to 64", sweep=SWEEP, args=("--workers", "10000")),
+    Case("a missing argument", "cosim run: the following arguments are required: scenario", verb="bare-run"),
+    Case("timeout not a number", "argument --timeout: invalid float value", SCENARIO, ("--timeout", "soon")),
+    Case("negative timeout", "--timeout: -1.0: expected a positive number", SCENARIO, ("--timeout", "-1")),
+    Case("native that fails to start", "'collections:OrderedDict' is a class that is not a component",
+         sub('{fmu: "GAIN"}', '{native: "collections:OrderedDict"}')),
     Case("misspelt link in --set", "links.chan: no link 'chan' (links: chain)", SCENARIO, ("--set", "links.chan.latency_s=0.01")),
     Case("misspelt component in --set", "components.gg: no component 'gg' (components: i, g)", SCENARIO,
          ("--set", "components.gg.period_s=0.002")),
@@ -141,6 +160,12 @@ CASES = [
       for kind, phrase in [("absolute", "unsafe FMU archive: entry '/tmp/cosim-evil' has an absolute path"),
                            ("dotdot", "unsafe FMU archive: entry 'resources/../../cosim-evil' points outside"),
                            ("symlink", "unsafe FMU archive: entry 'resources/passwd' is a symbolic link")]],
+    Case("FMU without a binary for this platform", "no binary for this platform (binaries/linux64/gain_1ms.so; the FMU has no binaries)",
+         sub('{fmu: "GAIN"}', '{fmu: "HOSTILE_nobinary"}')),
+    Case("FMU whose binary does not load", "components.g: set-up failed: component 'g': its binary does not load",
+         sub('{fmu: "GAIN"}', '{fmu: "HOSTILE_badbinary"}')),
+    Case("validate an FMU whose binary does not load", "smoke run failed: component 'validate': its binary does not load",
+         verb="validate", args=("HOSTILE_badbinary",)),
     # output folders, found before the run
     Case("--out below a file", "lies below", SCENARIO, ("--out", "{tmp}/s.yaml/out")),
     Case("--out is a file", "is a file, not a folder", SCENARIO, ("--out", "{tmp}/s.yaml")),
@@ -182,7 +207,7 @@ def ctx(tmp_path, integrator_fmu, gain_fmu, fmu_dir):
 
     def fill(text: str) -> str:
         text = text.replace('"INTEGRATOR"', f'"{integrator_fmu}"').replace('"GAIN"', f'"{gain_fmu}"').replace("{tmp}", str(tmp_path))
-        for kind in ("absolute", "dotdot", "symlink", "bomb"):
+        for kind in ("absolute", "dotdot", "symlink", "bomb", "nobinary", "badbinary"):
             if f"HOSTILE_{kind}" in text:
                 if kind not in hostile:
                     hostile[kind] = hostile_fmu(fmu_dir / f"hostile_{kind}.fmu", kind, gain_fmu)
@@ -203,13 +228,15 @@ def temp_entries() -> set[str]:
 
 def argv_of(case: Case, tmp: Path, fill) -> list[str]:
     if case.scenario is not None:
-        (tmp / "s.yaml").write_text(fill(case.scenario))
+        (tmp / "s.yaml").write_bytes(fill(case.scenario).encode("utf-8", "surrogateescape"))
     elif case.sweep is not None:
         (tmp / "s.yaml").write_text(fill(SCENARIO))
         (tmp / "w.yaml").write_text(fill(case.sweep))
     (tmp / "locked").mkdir()
     os.chmod(tmp / "locked", 0o500)
     args = [fill(a) for a in case.args]
+    if case.verb == "bare-run":
+        return ["run"]
     if case.verb == "validate":
         return ["validate", *args]
     if case.verb == "analyze":
