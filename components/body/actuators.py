@@ -295,6 +295,17 @@ class TorqueGenerators:
         self._step = step_function(group) if kind == "generators" else None
         self.activation = np.zeros(6)
         self.torque = np.zeros(3)
+        if self._step is not None:
+            # Evaluated every step through a buffer bound to preallocated arrays: a plain call
+            # converts its arguments and costs tens of microseconds.
+            self._args = [np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(1),
+                          np.array([self.scale]), np.array([self.time_constants[0]]), np.array([self.time_constants[1]])]
+            self._results = [np.zeros(3), np.zeros(6)]
+            self._buffer, self._trigger = self._step.buffer()
+            for i, arg in enumerate(self._args):
+                self._buffer.set_arg(i, memoryview(arg))
+            for i, res in enumerate(self._results):
+                self._buffer.set_res(i, memoryview(res))
 
     def start(self, request: np.ndarray, q: np.ndarray, dq: np.ndarray) -> None:
         """At rest with the activations that deliver ``request`` (the holding torques) at once."""
@@ -310,7 +321,8 @@ class TorqueGenerators:
         if self._step is None:
             self.torque = request
             return request
-        torque, a = self._step(request, q, dq, self.activation, h, self.scale, *self.time_constants)
-        self.activation = np.asarray(a).ravel()
-        self.torque = np.asarray(torque).ravel()
+        args = self._args
+        args[0][:], args[1][:], args[2][:], args[3][:], args[4][0] = request, q, dq, self.activation, h
+        self._trigger()
+        self.torque, self.activation = self._results[0].copy(), self._results[1].copy()
         return self.torque
