@@ -99,7 +99,7 @@ def test_simulated_rise_against_the_recording(analysis, simulated, tmp_path):
     assert min(f["joints"]["knee"]["r"] for f in found) >= 0.9
     assert min(f["joints"]["hip"]["r"] for f in found) >= 0.7
     # Peak trunk flexion within 12 deg of every recorded rise's: the default QP law, set for a
-    # population (issue 14), leans ~11 deg more than the recorded subject at its peak.
+    # population, leans ~11 deg more than the recorded subject at its peak.
     assert max(abs(f["peak_trunk_flexion_difference_deg"]) for f in found) < 12.0
     written, lines = write_comparison(analysis, [simulated], tmp_path)
     assert {"compare", "compare_normalised", "compare_json"} <= set(written)
