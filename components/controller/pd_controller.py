@@ -20,11 +20,13 @@ force, so this ZMP is the centre of pressure of a motion that the feet can produ
 
 The torque is::
 
-    τ = D(r) [M(q) q̈_ref + N(q, q̇) − G(q)] + gain_scale · K [q_ref − q; q̇_ref − q̇]
+    τ = D(r) [M(q) q̈_ref + N(q, q̇) − G(q)] + (I − D(r)) τ_hold(q) + gain_scale · K [q_ref − q; q̇_ref − q̇]
 
 with ``D(r) = diag(r, r, 1)``, r a minimum-jerk ramp from 0 to 1 over the flexion segment:
-the ankle and knee rows carry the fraction r of the free body's inverse dynamics and the chair
-the rest, so that the seat unloads gradually and is empty at the planned seat-off; the hip row
+the ankle and knee rows carry the fraction r of the free body's inverse dynamics and, for the
+rest, the torques ``τ_hold`` that hold the measured posture at rest on a seat force normal to
+the seat (the smallest such: the body's seated equilibrium, so the first torque does not jolt
+it), so that the seat unloads gradually and is empty at the planned seat-off; the hip row
 is complete from the start (the chair cannot hold the trunk). Seat-off is not switched: once
 r = 1 the feedforward of the rise lifts the thigh off the chair. K (3, 6) is the LQR gain of
 the gravity-compensated model linearised at upright standing (``M₀ δq̈ = u``), computed with
@@ -271,7 +273,14 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     # dynamics of the free body at t = 0 would lift it off at once); the hip row is complete.
     r = chair_share(t - start, p)
     inverse_dynamics = body.M(q) @ ddq_ref + body.N(q, dq) - body.G(q)
-    command = ca.vertcat(r, r, 1.0) * inverse_dynamics + feedback
+    # What the chair does not take is what holds the posture at rest on a seat force normal to
+    # the seat (the smallest such torques): the body's own seated equilibrium, so the first
+    # torque does not jolt it. The seat point does not move with the hip: the hip row of the
+    # holding torques is the full gravity term, as in the inverse dynamics.
+    seat_normal = body.points["seat"].jacobian(q)[1, :].T
+    gravity = body.G(q)
+    holding = -gravity - seat_normal * (-(seat_normal.T @ gravity) / (seat_normal.T @ seat_normal))
+    command = ca.vertcat(r, r, 1.0) * inverse_dynamics + ca.vertcat(1 - r, 1 - r, 0.0) * holding + feedback
     after_seat_off = t - start >= p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]]
     limited, cop_x = cop_limited_ankle_torque(body, q, dq, command, p[_INDEX["cop_margin_m"]])
     use_limiter = ca.logic_and(after_seat_off, p[_INDEX["cop_limiter"]] > 0.5)

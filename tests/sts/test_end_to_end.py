@@ -42,6 +42,9 @@ def test_pd_baseline_stands_the_subject_up_with_an_unscripted_seat_off(pd_rise):
 
 def test_pd_baseline_keeps_the_cop_inside_the_foot(pd_rise):
     assert pd_rise.summary["min_cop_margin_after_seat_off_m"]["value"] >= 0.0
+    # seated too: every validity check clean, so the rise counts as stood
+    assert pd_rise.summary["physically_valid"]["value"] is True, pd_rise.summary["invalid_because"]["value"]
+    assert pd_rise.summary["outcome"]["value"] == "stood"
 
 
 def test_fig4_plate_equals_the_inertial_minus_gravity_wrench(pd_rise):

@@ -6,7 +6,8 @@
   verdicts, outcome ``did_not_finish``;
 * eq. (1) as the paper checked it: the nominal passes, a 5 % mass error or a shifted trunk
   CoM in the analysis model fails;
-* the start: the first torque holds the seated body, with no step of the ground wrench.
+* the start: the first torque of either controller holds the seated body, with no step of the
+  ground wrench (the PD's seated ankle and knee rows once started at zero: an 82 N step).
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ from cosim.scenario import load_scenario
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
-def run(**overrides):
-    scenario, base = load_scenario(SCENARIOS / "sts_nominal.yaml", overrides)
-    result = run_scenario(scenario, base, "sts_nominal")
+def run(name="sts_nominal", **overrides):
+    scenario, base = load_scenario(SCENARIOS / f"{name}.yaml", overrides)
+    result = run_scenario(scenario, base, name)
     result.summary.update(summarize(result, None))  # the hook, without a result folder
     return result
 
@@ -118,7 +119,14 @@ def test_eq1_offline_check_passes_the_nominal_and_fails_wrong_analysis_models(no
     assert shifted.moment_residual_nm > 5 * right.moment_residual_nm
 
 
-def test_the_first_torque_holds_the_seated_body_without_a_jolt(nominal):
+@pytest.fixture(scope="module")
+def pd():
+    return run("sts_pd")
+
+
+@pytest.mark.parametrize("controller", ["nominal", "pd"])
+def test_the_first_torque_holds_the_seated_body_without_a_jolt(controller, request):
+    nominal = request.getfixturevalue(controller)
     frame = nominal.frame
     body = nominal.info["scenario"]["components"]["body"]["parameters"]
     static = BodyPlant(body).static_torques
