@@ -46,6 +46,34 @@ class Parameter:
         return " and ".join(parts) or "any value"
 
 
+def actuator_parameters(bounded: str) -> tuple[Parameter, ...]:
+    """The torque-generator parameters every controller takes, last in its parameter vector.
+
+    ``bounded`` names what the generators bound in that controller ("torque bounds" of a QP,
+    "saturation" of a PD).
+    """
+    return (
+        Parameter("actuator_model", "", 0.0,
+                  f"0: {bounded} at tau_max_* only; 1: also at the body's torque generators at the measured "
+                  "state (components.body.actuators, scaled by strength); 2: as 1, and the request inverts "
+                  "the generators' activation dynamics so that they deliver the planned torque", 0.0, False, 2.0),
+        Parameter("strength", "", 1.0, f"strength of the torque generators the {bounded} assume (actuator_model >= 1)",
+                  0.0, True),
+        Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
+                  0.0, True),
+        Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
+                  0.0, True),
+    )
+
+
+#: The controller states behind an activation-inverting request (``actuator_model`` 2): the
+#: estimated activation of each generator and the time of the previous sample.
+ACTIVATION_STATES: tuple[Port, ...] = tuple(
+    Port(f"activation_{side}_{joint}", "", 0.0, "estimated generator activations (actuator_model 2)")
+    for joint in ("ankle", "knee", "hip") for side in ("ext", "flex")
+) + (Port("last_sample_time", "s", 0.0, "time of the previous sample"),)
+
+
 #: The QP controller's parameters, in the order of the vector ``p``.
 QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("variant", "", VARIANT_DEFAULT,
@@ -108,16 +136,7 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("timing_reference_height_m", "m", 1.93,
               "momentum_onset_s, momentum_duration_s and head_rise_duration_s are for a subject of this height; "
               "the law scales them by sqrt(model height / this)", 0.0, True),
-    Parameter("actuator_model", "", 0.0,
-              "0: torque bounds tau_max_* only; 1: also the body's torque generators at the measured state "
-              "(components.body.actuators, scaled by strength); 2: as 1, and the request inverts the "
-              "generators' activation dynamics so that they deliver the planned torque", 0.0, False, 2.0),
-    Parameter("strength", "", 1.0, "strength of the torque generators the bounds assume (actuator_model >= 1)",
-              0.0, True),
-    Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
-              0.0, True),
-    Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
-              0.0, True),
+    *actuator_parameters("torque bounds"),
 )
 
 PARAMETER_INDEX = {p.name: i for i, p in enumerate(QP_PARAMETERS)}

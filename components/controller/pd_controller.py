@@ -53,7 +53,8 @@ from threadpoolctl import threadpool_limits
 from components.body.actuators import activation_inverse, generator_bounds
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
-    TORQUE_LIMIT_PER_KG, Parameter, check_defaults, parameter_checks, validity_code)
+    ACTIVATION_STATES, TORQUE_LIMIT_PER_KG, Parameter, actuator_parameters, check_defaults, parameter_checks,
+    validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import controller_body
 from components.controller.references import minimum_jerk
@@ -88,16 +89,7 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs)", 0.0, True),
     Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs)", 0.0, True),
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
-    Parameter("actuator_model", "", 0.0,
-              "0: saturate at tau_max_* only; 1: also at the body's torque generators at the measured state "
-              "(components.body.actuators, scaled by strength); 2: as 1, and the request inverts the "
-              "generators' activation dynamics", 0.0, False, 2.0),
-    Parameter("strength", "", 1.0, "strength of the torque generators the saturation assumes (actuator_model >= 1)",
-              0.0, True),
-    Parameter("activation_time_s", "s", 0.015, "activation time constant of the generators (actuator_model 2)",
-              0.0, True),
-    Parameter("deactivation_time_s", "s", 0.05, "deactivation time constant of the generators (actuator_model 2)",
-              0.0, True),
+    *actuator_parameters("saturation"),
 )
 _INDEX = {p.name: i for i, p in enumerate(PD_PARAMETERS)}
 
@@ -107,13 +99,7 @@ STATES = (
     Port("q_start_ankle", "rad", 0.0, "posture at the first sample"),
     Port("q_start_knee", "rad", 0.0, "posture at the first sample"),
     Port("q_start_hip", "rad", 0.0, "posture at the first sample"),
-    Port("activation_ext_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_ext_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_ext_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("last_sample_time", "s", 0.0, "time of the previous sample"),
+    *ACTIVATION_STATES,
 )
 DIAGNOSTIC_OUTPUTS = (
     Port("q_ref_ankle", "rad", 0.0, "reference posture"),

@@ -40,8 +40,8 @@ from components.body.actuators import activation_inverse, generator_bounds
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
-    PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks, parameter_ports,
-    validity_code)
+    ACTIVATION_STATES, PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks,
+    parameter_ports, validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES, QpLaw
 from components.controller.references import minimum_jerk
@@ -71,13 +71,7 @@ STATES = (
     Port("dq_ankle_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_knee_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
     Port("dq_hip_at_seat_off", "rad/s", 0.0, "joint velocities at seat release"),
-    Port("activation_ext_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_ankle", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_ext_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_knee", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_ext_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("activation_flex_hip", "", 0.0, "estimated generator activations (actuator_model 2)"),
-    Port("last_sample_time", "s", 0.0, "time of the previous sample"),
+    *ACTIVATION_STATES,
     Port("qp_working_set", "", 0.0,
          "daqp working set of the last accepted solve: bits 2i (active) and 2i+1 (at lower bound) "
          "of constraint i, bounds then rows; 0 = start cold"),
