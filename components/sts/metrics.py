@@ -170,10 +170,16 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
     plate_force_bw = float(np.max(under_all)) / rise.weight_n
 
     heel, toe = params.heel_x_m, params.toe_x_m
-    cop = plate["cop_x"] if plate is not None else rise.cop_x
-    cop_valid = (plate["cop_valid"] if plate is not None else rise.cop_valid) > 0.5
-    margin_mask = after & cop_valid
-    cop_margin = float(np.min(np.minimum(cop[margin_mask] - heel, toe - cop[margin_mask]))) if margin_mask.any() else None
+
+    def cop_margin_after_seat_off(cop, valid):
+        """Smallest distance of ``cop`` inside heel-toe after seat-off (negative: outside)."""
+        mask = after & (valid > 0.5)
+        return float(np.min(np.minimum(cop[mask] - heel, toe - cop[mask]))) if mask.any() else None
+
+    # The feet's own CoP is what balance is about; the plate's is its causally filtered
+    # measurement under chair and feet, which lags (~0.1 s at 5 Hz) and is reported apart.
+    cop_margin = cop_margin_after_seat_off(rise.cop_x, rise.cop_valid)
+    plate_cop_margin = None if plate is None else cop_margin_after_seat_off(plate["cop_x"], plate["cop_valid"])
 
     summary = {
         "outcome": metric(result),
@@ -197,6 +203,7 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
         "peak_trunk_flexion_deg": metric(math.degrees(float(np.max(-rise.hat_angle))), "deg"),
         "com_horizontal_travel_m": metric(float(np.ptp(rise.com[:, 0])), "m"),
         "min_cop_margin_after_seat_off_m": metric(cop_margin, "m"),
+        "min_plate_cop_margin_after_seat_off_m": metric(plate_cop_margin, "m"),
     }
     for finding in found:
         summary[f"check_{finding.name}"] = metric(finding.value, finding.unit)

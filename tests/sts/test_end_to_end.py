@@ -108,7 +108,9 @@ def test_qp_controller_stands_the_subject_up_with_the_cop_in_the_foot(tmp_path):
     valid = frame["body.cop_valid"].to_numpy() > 0.5
     cop = frame["body.cop_x"].to_numpy()[valid]
     assert valid.any() and params.heel_x_m < cop.min() and cop.max() < params.toe_x_m
-    assert summary["min_cop_margin_after_seat_off_m"]["value"] is not None
+    # the summary's margin is the feet's own CoP; the plate's lagging one is reported apart
+    assert summary["min_cop_margin_after_seat_off_m"]["value"] > 0.0
+    assert summary["min_plate_cop_margin_after_seat_off_m"]["value"] is not None
     assert summary["qp_failures"]["value"] == 0
     mass = controller_body(92.0, 1.93).total_mass_kg
     for joint in ("ankle", "knee", "hip"):
