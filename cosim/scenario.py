@@ -24,6 +24,14 @@ from .values import resolve as resolve_values
 Number = float | int | bool
 
 
+def plain_name(value: str, folder: str) -> str:
+    """``value`` if it is a plain file name; it names the default result ``folder``, so a path
+    here would write elsewhere."""
+    if value in (".", "..") or any(c in value for c in "/\\\0"):
+        raise ValueError(f"'{value}' is not a plain name (no '/', '\\', '.' or '..'): it names {folder}")
+    return value
+
+
 class _Strict(BaseModel):
     # every number finite: an infinite duration or latency would allocate without bound
     model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
@@ -110,10 +118,7 @@ class Scenario(_Strict):
     @field_validator("name")
     @classmethod
     def _plain_name(cls, value: str) -> str:
-        # the default result folder is results/<name>: a path here would write elsewhere
-        if value in (".", "..") or any(c in value for c in "/\\\0"):
-            raise ValueError(f"'{value}' is not a plain name (no '/', '\\', '.' or '..'): it names results/<name>")
-        return value
+        return plain_name(value, "results/<name>")
 
     @field_validator("components", "links")
     @classmethod

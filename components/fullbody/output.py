@@ -19,6 +19,7 @@ from components.plotting import finish_axis, save
 
 import matplotlib.pyplot as plt  # noqa: E402  (Agg chosen by components.plotting)
 
+from components.body.analysis.figures import mark_rises, wrench_panels  # noqa: E402
 from components.body.analysis.pipeline import Analysis  # noqa: E402
 
 from .analysis import FullBodyAnalysis, full_body_summary, model_comparison  # noqa: E402
@@ -27,31 +28,13 @@ FLEXIONS = ("pelvis_tilt", "hip_flexion_r", "hip_flexion_l", "knee_angle_r", "kn
             "ankle_angle_l", "lumbar_extension")
 
 
-def _events(ax, analysis: Analysis) -> None:
-    for k, rise in enumerate(analysis.rises):
-        ax.axvspan(rise.onset_s, rise.standing_s, color="0.92", zorder=0, label="rise" if k == 0 else None)
-        ax.axvline(rise.seat_off_s, color="k", lw=0.8, ls="--", label="seat-off" if k == 0 else None)
-
-
 def fig4_both(analysis: Analysis, full: FullBodyAnalysis, path: Path) -> Path:
     """Fig. 4: inertial − gravity wrench of the 36-DOF and 3-R reconstructions, and the plate."""
-    t = analysis.markers.time_s
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    labels = ("R_x (N)", "R_y (N)", "M^O (N·m)")
-    for i, ax in enumerate(axes):
-        ax.plot(t, full.motion.wrench[:, i], color="tab:blue", lw=1.4, label="36 DOF (full body)")
-        ax.plot(t, analysis.motion.wrench[:, i], color="tab:red", lw=1.1, ls="--", label="3 DOF (planar 3-R)")
-        if analysis.plate is not None:
-            ax.plot(t, analysis.plate.wrench[:, i], color="k", lw=1.0, label="force plate (filtered)")
-        if i == 1:
-            ax.axhline(analysis.weight_n, color="0.5", lw=0.8, ls=":", label="body weight")
-        _events(ax, analysis)
-        finish_axis(ax, labels[i], legend=False)
-    axes[0].legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Fig. 4 — inertial − gravity wrench at O: 36-DOF and 3-R reconstructions"
-                 + (" and the plate" if analysis.plate is not None else ""))
-    return save(fig, path, dpi=120)
+    curves = [(full.motion.wrench, dict(color="tab:blue", lw=1.4, label="36 DOF (full body)")),
+              (analysis.motion.wrench, dict(color="tab:red", lw=1.1, ls="--", label="3 DOF (planar 3-R)"))]
+    title = ("Fig. 4 — inertial − gravity wrench at O: 36-DOF and 3-R reconstructions"
+             + (" and the plate" if analysis.plate is not None else ""))
+    return wrench_panels(analysis, curves, title, path)
 
 
 def fig5_both(analysis: Analysis, full: FullBodyAnalysis, path: Path) -> Path:
@@ -60,7 +43,7 @@ def fig5_both(analysis: Analysis, full: FullBodyAnalysis, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(t, full.motion.angular_momentum_com, color="tab:blue", label="H_G, 36 DOF (lateral component)")
     ax.plot(t, analysis.motion.angular_momentum_com, color="tab:red", ls="--", label="H_G, 3-R")
-    _events(ax, analysis)
+    mark_rises(ax, analysis)
     ax.set_xlabel("time (s)")
     finish_axis(ax, "H_G (kg·m²/s)")
     ax.set_title("Fig. 5 — angular momentum about the centre of mass")
@@ -76,7 +59,7 @@ def joints_figure(analysis: Analysis, full: FullBodyAnalysis, path: Path) -> Pat
         axes[0].plot(t, np.degrees(full.motion.q[:, names.index(name)]), lw=1.0, label=name)
     axes[1].plot(t, 1e3 * full.reconstruction.residual_rms_m, color="0.3", label="RMS over markers")
     for ax, label in zip(axes, ("angle (deg)", "marker error (mm)")):
-        _events(ax, analysis)
+        mark_rises(ax, analysis)
         finish_axis(ax, label, legend=False)
         ax.legend(loc="best", fontsize=7, ncol=4)
     axes[-1].set_xlabel("time (s)")

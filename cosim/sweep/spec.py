@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..errors import ScenarioError
 from ..limits import MAX_RUNS
-from ..scenario import apply_overrides, format_key, load_raw, validate
+from ..scenario import apply_overrides, format_key, load_raw, plain_name, validate
 from .expressions import check_expression
 
 #: Table columns the sweep writes itself; axes and metrics may not take these names.
@@ -148,9 +148,7 @@ class SweepSpec(_Strict):
     @field_validator("name")
     @classmethod
     def _plain_name(cls, value: str) -> str:
-        if value in (".", "..") or any(c in value for c in "/\\\0"):
-            raise ValueError(f"'{value}' is not a plain name (no '/', '\\', '.' or '..'): it names results/sweeps/<name>")
-        return value
+        return plain_name(value, "results/sweeps/<name>")
 
     @field_validator("axes", "group")
     @classmethod

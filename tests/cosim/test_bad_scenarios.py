@@ -7,17 +7,10 @@ import sys
 
 import pytest
 
+from chain_scenario import CHAIN
 from cosim.cli import main
 
-GOOD = """
-step_s: 0.001
-duration_s: 0.01
-components:
-  i: {fmu: "INTEGRATOR", inputs: {u: 1.0}}
-  g: {fmu: "GAIN"}
-links:
-  chain: {from: i.y, to: g.u}
-"""
+GOOD = CHAIN
 
 # (name, scenario text or a change of GOOD, the key the error must name, a phrase it must hold)
 CASES = [

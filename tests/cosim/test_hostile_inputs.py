@@ -22,17 +22,10 @@ from pathlib import Path
 
 import pytest
 
+from chain_scenario import CHAIN
 from cosim.cli import main
 
-SCENARIO = """
-step_s: 0.001
-duration_s: 0.01
-components:
-  i: {fmu: "INTEGRATOR", inputs: {u: 1.0}}
-  g: {fmu: "GAIN"}
-links:
-  chain: {from: i.y, to: g.u}
-"""
+SCENARIO = CHAIN
 
 SWEEP = """
 base: s.yaml

@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from components.plotting import save  # noqa: E402
 from cosim.errors import ScenarioError  # noqa: E402
 
 from .pipeline import Analysis  # noqa: E402
@@ -248,10 +249,7 @@ def compare_figure(traces: list[RiseTrace], path: str | Path, window_s: tuple[fl
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time from seat-off (s)")
     fig.suptitle("Rises side by side, aligned at seat-off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save(fig, Path(path), dpi=120)
 
 
 def normalised_figure(reference: list[RiseTrace], others: list[RiseTrace], path: str | Path) -> Path:
@@ -285,10 +283,7 @@ def normalised_figure(reference: list[RiseTrace], others: list[RiseTrace], path:
         ax.legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("rise (% from movement onset to standing); dashed: seat-off")
     fig.suptitle("Recorded and simulated rises, normalised from onset to standing")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save(fig, Path(path), dpi=120)
 
 
 def write_comparison(analysis: Analysis, tables: list[str | Path], folder: str | Path,

@@ -14,7 +14,8 @@ from .pipeline import Analysis  # noqa: E402
 JOINTS = ("ankle", "knee", "hip")
 
 
-def _events(ax, analysis: Analysis) -> None:
+def mark_rises(ax, analysis: Analysis) -> None:
+    """Shade each rise (onset to standing) and mark its seat-off on ``ax``."""
     for k, rise in enumerate(analysis.rises):
         ax.axvspan(rise.onset_s, rise.standing_s, color="0.92", zorder=0, label="rise" if k == 0 else None)
         ax.axvline(rise.seat_off_s, color="k", lw=0.8, ls="--", label="seat-off" if k == 0 else None)
@@ -31,7 +32,7 @@ def joints(analysis: Analysis, path: Path) -> Path:
     axes[1].plot(t, 1e3 * analysis.reconstruction.residual_rms_m, color="0.3", label="RMS residual")
     axes[1].plot(t, 1e3 * analysis.reconstruction.residual_max_m, color="0.6", lw=0.7, label="max residual")
     for ax, label in zip(axes, ("angle (deg)", "landmark error (mm)")):
-        _events(ax, analysis)
+        mark_rises(ax, analysis)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8, ncol=3)
@@ -40,25 +41,37 @@ def joints(analysis: Analysis, path: Path) -> Path:
     return save(fig, path, dpi=120)
 
 
-def fig4_wrench(analysis: Analysis, path: Path) -> Path:
-    """The paper's Fig. 4: inertial − gravity wrench from the motion, and the plate's."""
+def wrench_panels(analysis: Analysis, curves, title: str, path: Path) -> Path:
+    """Fig. 4's three panels (R_x, R_y, M^O against time) with ``curves``, the plate and the rises.
+
+    ``curves`` is a sequence of ``(wrench (n, 3), plot keyword arguments)``, drawn first; the
+    plate's filtered wrench (where one was recorded), the body weight and the rises follow.
+    """
     t = analysis.markers.time_s
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     labels = ("R_x (N)", "R_y (N)", "M^O (N·m)")
     for i, ax in enumerate(axes):
-        ax.plot(t, analysis.motion.wrench[:, i], color="tab:red", lw=1.4, label="inertial − gravity (3-R model)")
+        for wrench, style in curves:
+            ax.plot(t, wrench[:, i], **style)
         if analysis.plate is not None:
             ax.plot(t, analysis.plate.wrench[:, i], color="k", lw=1.0, label="force plate (filtered)")
         if i == 1:
             ax.axhline(analysis.weight_n, color="0.5", lw=0.8, ls=":", label="body weight")
-        _events(ax, analysis)
+        mark_rises(ax, analysis)
         finish_axis(ax, labels[i], legend=False)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Fig. 4 — wrench on the subject: plate vs. computed from the reconstructed motion"
-                 if analysis.plate is not None else
-                 "Fig. 4 — wrench on the subject computed from the reconstructed motion (no plate recorded)")
+    fig.suptitle(title)
     return save(fig, path, dpi=120)
+
+
+def fig4_wrench(analysis: Analysis, path: Path) -> Path:
+    """The paper's Fig. 4: inertial − gravity wrench from the motion, and the plate's."""
+    curves = [(analysis.motion.wrench, dict(color="tab:red", lw=1.4, label="inertial − gravity (3-R model)"))]
+    title = ("Fig. 4 — wrench on the subject: plate vs. computed from the reconstructed motion"
+             if analysis.plate is not None else
+             "Fig. 4 — wrench on the subject computed from the reconstructed motion (no plate recorded)")
+    return wrench_panels(analysis, curves, title, path)
 
 
 def fig5_momentum(analysis: Analysis, path: Path) -> Path:
@@ -66,7 +79,7 @@ def fig5_momentum(analysis: Analysis, path: Path) -> Path:
     t = analysis.markers.time_s
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(t, analysis.motion.angular_momentum_com, color="tab:purple", label="H_G")
-    _events(ax, analysis)
+    mark_rises(ax, analysis)
     ax.set_xlabel("time (s)")
     finish_axis(ax, "H_G (kg·m²/s)")
     ax.set_title("Fig. 5 — angular momentum about the centre of mass")
@@ -85,7 +98,7 @@ def zmp(analysis: Analysis, path: Path) -> Path:
                         out=np.full(len(t), np.nan), where=analysis.plate.wrench[:, 1] > 0.2 * analysis.weight_n)
         ax.plot(t, np.where(valid, cop, np.nan), color="k", lw=0.8, label="plate CoP")
     ax.axhspan(analysis.params.heel_x_m, analysis.params.toe_x_m, color="tab:green", alpha=0.08, label="feet (model)")
-    _events(ax, analysis)
+    mark_rises(ax, analysis)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("x (m)")
     ax.grid(alpha=0.3)
