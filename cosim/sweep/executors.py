@@ -223,12 +223,14 @@ class DaskExecutor(Executor):
         self.client.run(_install_death_log, nanny=True)
         self.client.register_plugin(_warm_up_plugin())
         self._started: dict[str, tuple[float, str, int]] = {}
+        self._last_start: dict[int, str] = {}  # worker pid -> key of the last run it started
         self.client.subscribe_topic(START_TOPIC, self._on_start)
 
     def _on_start(self, event) -> None:
         _, message = event
         # the driver's clock, not the worker's: machines may disagree on the time
         self._started[message["key"]] = (time.time(), message["worker"], message["pid"])
+        self._last_start[message["pid"]] = message["key"]
 
     @property
     def workers(self) -> int:
@@ -299,11 +301,14 @@ class DaskExecutor(Executor):
                     yield outcome
                     continue
                 if error is None or isinstance(error, KilledWorker):  # lost with its worker
-                    if started is None and attempts[task.key] < 3:
-                        queue.appendleft(task)  # it was only queued on the dead worker
-                        continue
                     last = getattr(error, "last_worker", None)
                     pid = started[2] if started else getattr(last, "pid", None)
+                    # Only queued on the dead worker, or finished there before a later run killed
+                    # it (its result was lost with the worker's memory): not the cause, run again.
+                    innocent = started is None or self._last_start.get(pid, task.key) != task.key
+                    if innocent and attempts[task.key] < 3:
+                        queue.appendleft(task)
+                        continue
                     yield failed(task, self._death_reason(pid), started[0] if started else submitted)
                 else:
                     yield failed(task, f"{type(error).__name__}: {error}".splitlines()[0], submitted)
