@@ -15,31 +15,39 @@ The path has two segments from the posture measured at the first sample:
 The shape and timing are chosen at build time by :func:`plan_rise`: a small nonlinear
 programme (scipy SLSQP, exact CasADi derivatives) on the controller's own body model that keeps
 the zero-moment point of the planned motion between heel and toe with the largest margin, from
-``zmp_lead_s`` before the planned seat-off to standing. After seat-off the feet carry every
-force, so this ZMP is the centre of pressure of a motion that the feet can produce.
+``zmp_lead_s`` before the planned seat-off (default 0: at it) to standing, keeps every joint
+inside the human ranges of the validity checks, and keeps the seated part one that chair and
+feet can carry (the lever law below). After seat-off the feet carry every force, so this ZMP
+is the centre of pressure of a motion that the feet can produce.
 
 The torque is::
 
-    τ = D(r) [M(q) q̈_ref + N(q, q̇) − G(q)] + (I − D(r)) τ_hold(q) + gain_scale · K [q_ref − q; q̇_ref − q̇]
+    seated:             τ = M(q) q̈_ref + N(q, q̇) − G(q) − J_sᵀ f_chair + gain_scale · K [q_ref − q; q̇_ref − q̇]
+    from the seat-off:  τ = M(q) q̈_ref + N(q, q̇) − G(q) + gain_scale · K [q_ref − q; q̇_ref − q̇]
 
-with ``D(r) = diag(r, r, 1)``, r a minimum-jerk ramp from 0 to 1 over the flexion segment:
-the ankle and knee rows carry the fraction r of the free body's inverse dynamics and, for the
-rest, the torques ``τ_hold`` that hold the measured posture at rest on a seat force normal to
-the seat (the smallest such: the body's seated equilibrium, so the first torque does not jolt
-it), so that the seat unloads gradually and is empty at the planned seat-off; the hip row
-is complete from the start (the chair cannot hold the trunk). Seat-off is not switched: once
-r = 1 the feedforward of the rise lifts the thigh off the chair. K (3, 6) is the LQR gain of
+While seated the feedforward is the inverse dynamics of the path with the seat point held and
+the chair carrying ``f_chair = λ T``, a share λ of the contact force ``T`` the path needs (the
+rate of momentum minus gravity; :func:`seated_chair_share`). λ follows ``(1 − r)`` times the
+share that holds the measured posture at rest with the smallest torques (the body's seated
+equilibrium: the first torque does not jolt it; r a minimum-jerk ramp from 0 to 1 over the
+flexion segment), clamped to the band in which the feet's CoP stays ``seated_cop_margin_m``
+inside the foot: the chair must carry what the feet cannot while the CoM is behind them, and
+the feet can carry only what their CoP range times their normal force allows. The hip row is
+the full inverse dynamics from the start (the chair cannot hold the trunk). Seat-off is not
+switched: at r = 1 the feedforward of the rise lifts the thigh. K (3, 6) is the LQR gain of
 the gravity-compensated model linearised at upright standing (``M₀ δq̈ = u``), computed with
 python-control at build time.
 
-One balance term follows: after the planned seat-off, :func:`cop_limited_ankle_torque` clamps
-the ankle torque so that the model's CoP for the command stays ``cop_margin_m`` inside the
-foot (a safety net for small departures from the path; on the path it is idle). Then the
-limits saturate the torque. Same port contract as the QP controller.
+One balance term follows, seated and after: :func:`cop_limited_ankle_torque` clamps the
+ankle torque so that the model's CoP for the command (seated: with the seat point held by the
+chair; after the planned seat-off: the free body) stays inside the foot (a safety net for the
+feedback and small departures from the path; on the path it is idle). Then the limits
+saturate the torque. Same port contract as the QP controller.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -58,12 +66,13 @@ from components.controller.parameters import (
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import controller_body
 from components.controller.references import minimum_jerk
+from components.sts.validity import JOINT_RANGES_RAD
 from cosim.fmus.spec import FmuSpec, Port
 
 JOINTS = ("ankle", "knee", "hip")
 
-#: Parameters of the path that :func:`plan_rise` chooses (the defaults below are its result
-#: for the scenario's subject, 92 kg, 1.93 m, on a 45 cm seat; a build replans for its model).
+#: Parameters of the path that :func:`plan_rise` chooses (the defaults below are where it
+#: starts, and the path an FMU keeps when no plan converges; a build replans for its model).
 PLAN_NAMES = ("flexion_duration_s", "rise_duration_s", "trunk_flexion_rad", "trunk_rate_at_seat_off_rad_s",
               "trunk_acceleration_at_seat_off_rad_s2") + tuple(
     f"rise_shape_{k}_{j}" for j in JOINTS for k in (1, 2))
@@ -83,9 +92,12 @@ PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("rise_shape_1_hip", "rad", 0.3, "amplitude of s³(1-s)³ in the hip's rise"),
     Parameter("rise_shape_2_hip", "rad", -2.928, "amplitude of s⁴(1-s)³ in the hip's rise"),
     Parameter("gain_scale", "", 1.0, "multiplies the LQR gain matrix", 0.0),
-    Parameter("cop_limiter", "", 1.0, "1: after the planned seat-off the ankle torque keeps the model's CoP in the foot; 0: off",
+    Parameter("cop_limiter", "", 1.0, "1: the ankle torque keeps the model's CoP in the foot (seated and after); 0: off",
               0.0, False, 1.0),
-    Parameter("cop_margin_m", "m", 0.005, "distance from heel and toe the CoP limiter keeps", 0.0, False, 0.1),
+    Parameter("cop_margin_m", "m", 0.005, "distance from heel and toe the CoP limiter keeps after the planned seat-off",
+              0.0, False, 0.1),
+    Parameter("seated_cop_margin_m", "m", 0.02, "distance from heel and toe the seated chair share and CoP limiter keep",
+              0.0, False, 0.1),
     Parameter("tau_max_ankle", "N.m", 200.0, "ankle torque limit (both legs)", 0.0, True),
     Parameter("tau_max_knee", "N.m", 300.0, "knee torque limit (both legs)", 0.0, True),
     Parameter("tau_max_hip", "N.m", 300.0, "hip torque limit (both legs)", 0.0, True),
@@ -107,8 +119,10 @@ DIAGNOSTIC_OUTPUTS = (
     Port("q_ref_hip", "rad", 0.0, "reference posture"),
     Port("tracking_error", "rad", 0.0, "norm of q_ref - q"),
     Port("torque_saturated", "", 0.0, "1 if a torque limit clipped the command"),
-    Port("cop_x_predicted", "m", 0.0, "CoP of the model's ground wrench for the command, no seat force (0 before the planned seat-off)"),
+    Port("cop_x_predicted", "m", 0.0, "feet's CoP of the model for the command (seated: seat point held; after "
+         "the planned seat-off: free), 0 when a free foot is unloaded"),
     Port("cop_limited", "", 0.0, "1 if the CoP limiter changed the ankle torque"),
+    Port("chair_share", "", 0.0, "share of the motion's contact force planned on the chair (0 from the planned seat-off)"),
     Port("invalid_parameter_index", "", 0.0, "0 if the parameters are valid, else 1 + index of the first invalid one"),
     Port("parameter_error", "", 0.0, "0 if valid, else NaN: the FMU then refuses initialisation"),
 )
@@ -204,15 +218,55 @@ def chair_share(time_s, p):
     return ramp
 
 
-def cop_limited_ankle_torque(body: SymbolicBody, q, dq, tau, margin_m):
+def _ground_wrench_affine(body: SymbolicBody, q, dq, tau, seated):
+    """Ground wrench on the feet ``(fx, fy, M_O)`` for torques ``tau``, and its slope in the ankle torque.
+
+    Free (``seated`` false): ``q̈ = M⁻¹(G + τ − N)`` and the whole-body momentum balance.
+    Seated: the seat point held (``J_s q̈ + J̇_s q̇ = 0``, the thigh on the chair, the chair's
+    force ``f`` on it unknown), i.e. ``[M −J_sᵀ; J_s 0] [q̈; f] = [G + τ − N; −J̇_s q̇]``, and
+    the chair's wrench taken off the momentum balance. Both are affine in the ankle torque.
+
+    Returns
+    -------
+    (wrench (3,), slope (3,), chair force (2,))
+    """
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    mass_matrix = body.M(q)
+    momentum = body.momentum_at_origin.jacobian(q)
+    com = body.points["com"].value(q)
+    seat = body.points["seat"].value(q)
+    jac = body.points["seat"].jacobian(q)
+    kkt = ca.blockcat([[mass_matrix, -jac.T], [jac, ca.DM.zeros(2, 2)]])
+    unit = ca.DM([1.0, 0.0, 0.0])
+
+    def chair_wrench(f):
+        return ca.vertcat(f[0], f[1], seat[0] * f[1] - seat[1] * f[0])
+
+    rhs = body.G(q) + tau - body.N(q, dq)
+    free_ddq = ca.solve(mass_matrix, rhs)
+    free_slope = ca.solve(mass_matrix, unit)
+    held = ca.solve(kkt, ca.vertcat(rhs, -body.points["seat"].drift(q, dq)))
+    held_slope = ca.solve(kkt, ca.vertcat(unit, 0.0, 0.0))
+    gravity = ca.vertcat(0.0, -weight, -weight * com[0])
+    drift = body.momentum_at_origin.drift(q, dq)
+    free = (momentum @ free_ddq + drift - gravity, momentum @ free_slope, ca.DM.zeros(2))
+    seated_w = (momentum @ held[:3] + drift - gravity - chair_wrench(held[3:]),
+                momentum @ held_slope[:3] - chair_wrench(held_slope[3:]), held[3:])
+    return tuple(ca.if_else(seated, b, a) for a, b in zip(free, seated_w))
+
+
+def cop_limited_ankle_torque(body: SymbolicBody, q, dq, tau, margin_m, seated=False):
     """Ankle torque closest to ``tau[0]`` whose ground CoP stays ``margin_m`` inside the foot.
 
-    With the feet on the ground only (after seat-off) the model's accelerations for torques
-    τ are ``q̈ = M⁻¹(G + τ − N)`` and its ground wrench follows from the momentum balance; both
-    are affine in the ankle torque. The two conditions ``M_O − (x_heel + margin) F_y ≥ 0`` and
-    ``(x_toe − margin) F_y − M_O ≥ 0`` give an interval of ankle torques; the ankle torque is
-    clamped into it (to its middle if the interval is empty). Knee and hip torques are kept:
-    the limiter only moves the CoP, as a person's ankle strategy does.
+    The feet's ground wrench for the command (:func:`_ground_wrench_affine`: after seat-off
+    the free body, while seated the body with its seat point held by the chair) is affine in
+    the ankle torque: the ankle torque a foot can carry is bounded by its CoP range times its
+    normal force, which is small while the chair carries the load. The two conditions
+    ``M_O − (x_heel + margin) F_y ≥ 0`` and ``(x_toe − margin) F_y − M_O ≥ 0`` give an interval
+    of ankle torques; the ankle torque is clamped into it (to its middle if the interval is
+    empty). Knee and hip torques are kept: the limiter only moves the CoP, as a person's ankle
+    strategy does. Free, it acts only on a loaded foot (vertical force above 5 % of the
+    weight); seated always.
 
     Returns
     -------
@@ -220,16 +274,7 @@ def cop_limited_ankle_torque(body: SymbolicBody, q, dq, tau, margin_m):
         The limited ankle torque and the CoP of the unlimited command (0 when unloaded).
     """
     weight = body.total_mass_kg * body.params.gravity_m_s2
-    mass_matrix = body.M(q)
-    momentum = body.momentum_at_origin.jacobian(q)
-    com = body.points["com"].value(q)
-
-    def wrench(torque):
-        ddq = ca.solve(mass_matrix, body.G(q) + torque - body.N(q, dq))
-        return momentum @ ddq + body.momentum_at_origin.drift(q, dq) - ca.vertcat(0.0, -weight, -weight * com[0])
-
-    w0 = wrench(tau)
-    slope = momentum @ ca.solve(mass_matrix, ca.DM([1.0, 0.0, 0.0]))  # d wrench / d tau_ankle
+    w0, slope, _ = _ground_wrench_affine(body, q, dq, tau, seated)
     low, high = -1e9, 1e9  # N·m: no bound
     for x_edge, sign in ((body.params.heel_x_m + margin_m, 1.0), (body.params.toe_x_m - margin_m, -1.0)):
         value = sign * (w0[2] - x_edge * w0[1])
@@ -240,7 +285,38 @@ def cop_limited_ankle_torque(body: SymbolicBody, q, dq, tau, margin_m):
     delta = ca.if_else(low <= high, ca.fmin(ca.fmax(0.0, low), high), 0.5 * (low + high))
     loaded = w0[1] > 0.05 * weight
     cop_x = ca.if_else(loaded, w0[2] / ca.if_else(loaded, w0[1], 1.0), 0.0)
-    return tau[0] + ca.if_else(loaded, delta, 0.0), cop_x
+    return tau[0] + ca.if_else(ca.logic_or(loaded, seated), delta, 0.0), cop_x
+
+
+def seated_chair_share(body: SymbolicBody, q, dq, ddq, scheduled, margin_m):
+    """Share λ of the motion's contact force the chair takes while seated, and that force (2,) N.
+
+    ``T = (T_x, T_y, T_M)``, the contact wrench the motion ``(q, q̇, q̈)`` needs (rate of momentum
+    minus gravity), is shared between the chair, ``λ (T_x, T_y)`` at the seat point (parallel to
+    ``T``: chair and feet then use the same share of their friction cones), and the feet, the
+    rest. The feet's CoP is then ``(z − λ a) / (1 − λ)``, with ``z = T_M / T_y`` the motion's
+    ZMP and ``a = x_s − y_s T_x / T_y`` where the line of the chair's force meets the floor;
+    with ``a`` behind the heel it lies ``margin_m`` inside heel ``e`` and toe ``t`` for
+    ``(e − z)/(e − a) ≤ λ ≤ (t − z)/(t − a)``: the chair must carry the load the feet cannot
+    while the CoM is behind them (the lever law of a seated person). λ is the ``scheduled``
+    share clamped into that band and into [0, 1].
+    """
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    rate = body.momentum_at_origin.jacobian(q) @ ddq + body.momentum_at_origin.drift(q, dq)
+    com = body.points["com"].value(q)
+    total = rate - ca.vertcat(0.0, -weight, -weight * com[0])
+    seat = body.points["seat"].value(q)
+    pushing = total[1] > 0.1 * weight
+    t_y = ca.if_else(pushing, total[1], weight)
+    z = total[2] / t_y
+    a = seat[0] - seat[1] * total[0] / t_y
+    heel, toe = body.params.heel_x_m + margin_m, body.params.toe_x_m - margin_m
+    behind = a < heel - 1e-3
+    low = ca.if_else(behind, (heel - z) / ca.if_else(behind, heel - a, 1.0), 0.0)
+    high = ca.if_else(behind, (toe - z) / ca.if_else(behind, toe - a, 1.0), 1.0)
+    share = ca.fmin(ca.fmax(scheduled, low), high)
+    share = ca.if_else(pushing, ca.fmin(ca.fmax(share, 0.0), 1.0), scheduled)
+    return share, share * ca.vertcat(total[0], t_y)
 
 
 def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
@@ -255,21 +331,29 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     q_start = ca.if_else(first, q, x[2:5])
     q_ref, dq_ref, ddq_ref = reference(t - start, q_start, p)
     feedback = p[_INDEX["gain_scale"]] * (ca.DM(gain) @ ca.vertcat(q_ref - q, dq_ref - dq))
-    # Seated at rest the chair, not the ankle and knee, carries the body (the full inverse
-    # dynamics of the free body at t = 0 would lift it off at once); the hip row is complete.
+    # While seated the ankle and knee rows are the inverse dynamics of the path with the seat
+    # point held and the chair carrying the share λ of the motion's contact force
+    # (seated_chair_share): λ follows (1 − r) times the share that holds the measured posture
+    # at rest with the smallest torques (the body's seated equilibrium, so the first torque
+    # does not jolt it; r a ramp over the flexion segment), kept where the feet's CoP is in the
+    # foot. The hip row is the full inverse dynamics: the chair cannot hold the trunk (the seat
+    # point does not move with the hip). From the planned seat-off the free body's inverse
+    # dynamics lifts the thigh.
     r = chair_share(t - start, p)
     inverse_dynamics = body.M(q) @ ddq_ref + body.N(q, dq) - body.G(q)
-    # What the chair does not take is what holds the posture at rest on a seat force normal to
-    # the seat (the smallest such torques): the body's own seated equilibrium, so the first
-    # torque does not jolt it. The seat point does not move with the hip: the hip row of the
-    # holding torques is the full gravity term, as in the inverse dynamics.
-    seat_normal = body.points["seat"].jacobian(q)[1, :].T
-    gravity = body.G(q)
-    holding = -gravity - seat_normal * (-(seat_normal.T @ gravity) / (seat_normal.T @ seat_normal))
-    command = ca.vertcat(r, r, 1.0) * inverse_dynamics + ca.vertcat(1 - r, 1 - r, 0.0) * holding + feedback
-    after_seat_off = t - start >= p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]]
-    limited, cop_x = cop_limited_ankle_torque(body, q, dq, command, p[_INDEX["cop_margin_m"]])
-    use_limiter = ca.logic_and(after_seat_off, p[_INDEX["cop_limiter"]] > 0.5)
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    seat_jacobian = body.points["seat"].jacobian(q)
+    seat_normal = seat_jacobian[1, :].T
+    holding_force = -(seat_normal.T @ body.G(q)) / (seat_normal.T @ seat_normal)
+    seated_margin = p[_INDEX["seated_cop_margin_m"]]
+    share, chair_force = seated_chair_share(body, q, dq, ddq_ref, (1 - r) * holding_force / weight, seated_margin)
+    seated = t - start < p[_INDEX["onset_s"]] + p[_INDEX["flexion_duration_s"]]
+    after_seat_off = ca.logic_not(seated)
+    feedforward = ca.if_else(seated, inverse_dynamics - seat_jacobian.T @ chair_force, inverse_dynamics)
+    command = feedforward + feedback
+    margin = ca.if_else(seated, seated_margin, p[_INDEX["cop_margin_m"]])
+    limited, cop_x = cop_limited_ankle_torque(body, q, dq, command, margin, seated)
+    use_limiter = p[_INDEX["cop_limiter"]] > 0.5
     changed = ca.logic_and(use_limiter, ca.fabs(limited - command[0]) > 1e-9)
     command = ca.vertcat(ca.if_else(use_limiter, limited, command[0]), command[1], command[2])
     limit = ca.vertcat(p[_INDEX["tau_max_ankle"]], p[_INDEX["tau_max_knee"]], p[_INDEX["tau_max_hip"]])
@@ -292,8 +376,8 @@ def make_step(body: SymbolicBody, gain: np.ndarray) -> ca.Function:
     request = ca.if_else(code > 0, ca.DM.zeros(3), request)
     estimate = ca.if_else(lag, ca.if_else(stepping, estimate, at_rest), ca.DM.zeros(6))
     x_next = ca.vertcat(1.0, start, q_start, estimate, t)
-    y = ca.vertcat(request, q_ref, ca.norm_2(q_ref - q), saturated, ca.if_else(after_seat_off, cop_x, 0.0),
-                   ca.if_else(changed, 1, 0), code, ca.if_else(code > 0, float("nan"), 0.0))
+    y = ca.vertcat(request, q_ref, ca.norm_2(q_ref - q), saturated, cop_x, ca.if_else(changed, 1, 0),
+                   ca.if_else(seated, share, 0.0), code, ca.if_else(code > 0, float("nan"), 0.0))
     return ca.Function("pd_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
 
 
@@ -362,10 +446,11 @@ class Plan:
     converged: bool
 
 
-def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: float = 0.15,
+def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: float = 0.0,
               max_trunk_flexion_rad: float = 1.2, min_seat_off_fraction: float = 0.3,
               max_vertical_force_bw: float = 1.5, torque_fraction: float = 0.8, friction_coefficient: float = 0.6,
-              initial: dict[str, float] | None = None) -> Plan:
+              joint_margin_rad: float = math.radians(5.0), seated_margin_m: float | None = None,
+              max_seated_chair_share: float = 0.85, initial: dict[str, float] | None = None) -> Plan:
     """Choose the path (:data:`PLAN_NAMES`) that keeps the planned ZMP inside the foot.
 
     Maximises the smallest distance of the ZMP of the planned motion to heel and toe, from
@@ -379,7 +464,14 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
       ``torque_fraction`` of the default limits;
     * no knee hyper-extension, hip extension ≤ 0.3 rad, the HAT leans forward by at most
       ``max_trunk_flexion_rad`` (absolute);
-    * seat-off at least ``min_seat_off_fraction`` of the movement (flexion plus rise).
+    * every joint ``joint_margin_rad`` inside the human ranges of the validity checks
+      (:data:`components.sts.validity.JOINT_RANGES_RAD`), or no further out than the start;
+    * seat-off at least ``min_seat_off_fraction`` of the movement (flexion plus rise);
+    * seated, the motion's contact force can be shared by chair and feet (the lever law of
+      :func:`seated_chair_share`): vertical force ≥ 0.3 body weight inside the friction cone,
+      its ZMP not beyond the toe, and the feet's CoP kept ``seated_margin_m`` in front of the
+      heel with the chair carrying at most ``max_seated_chair_share`` of it (a trunk thrown
+      forward too hard pushes the thighs into the chair and lifts the feet).
 
     Parameters
     ----------
@@ -389,10 +481,11 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     onset_s : float
         Rest before the movement, s.
     zmp_lead_s : float
-        The ZMP is kept in the foot from this long before the planned seat-off, s: the chair
-        is then nearly unloaded, and a force plate under chair and feet (which reads this ZMP,
-        through a low-pass filter of about 0.12 s delay) shows a centre of pressure inside
-        the foot from seat-off on.
+        The ZMP is kept in the foot from this long before the planned seat-off, s. The
+        default 0 keeps it there from the seat-off on: before, the chair carries what the feet
+        cannot (:func:`seated_chair_share`). A positive lead (e.g. 0.15 s) also brings the
+        filtered CoP of a force plate under chair and feet (about 0.12 s of delay at 5 Hz) into
+        the foot at seat-off, at the price of a harder flexion.
     max_trunk_flexion_rad : float
         Largest forward lean of the HAT (absolute angle), rad.
     min_seat_off_fraction : float
@@ -405,6 +498,14 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     friction_coefficient : float
         Coulomb coefficient of the ground force's cone, 1 (default: the lower of the body's
         seat, 0.6, and foot, 0.8, coefficients).
+    seated_margin_m, max_seated_chair_share : float
+        Distance of the seated feet's CoP from heel and toe, m (default: the FMU's
+        ``seated_cop_margin_m``), and the largest share of the seated contact force the chair
+        may need to carry, 1 (the feet keep the rest: a lightly loaded foot's CoP is at the
+        mercy of every small moment).
+    joint_margin_rad : float
+        Distance kept from the edges of the human joint ranges, rad: the body follows the path
+        with some error.
     initial : dict, optional
         Starting point (default: the table's defaults).
 
@@ -414,6 +515,8 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
         ``converged`` is False when SLSQP fails or its point breaks a constraint by > 1e-6.
     """
     q_start = np.asarray(q_start, float)
+    if seated_margin_m is None:
+        seated_margin_m = PD_PARAMETERS[_INDEX["seated_cop_margin_m"]].default
     names = PLAN_NAMES
     heel, toe = body.params.heel_x_m, body.params.toe_x_m
     limits = np.array([TORQUE_LIMIT_PER_KG[f"tau_max_{j}"] for j in JOINTS]) * body.total_mass_kg * torque_fraction
@@ -430,8 +533,9 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
 
     def sampled(time_of_s, n):
         q, dq, ddq = reference(time_of_s, ca.DM(q_start), p)
-        # Rows: zmp, fx, fy, tau (3), seat_y, seat_vy, hat, q (3).
-        quantities = ca.vertcat(*(ca.vec(v) for v in _motion_quantities(body, q, dq, ddq)), q)
+        # Rows: zmp, fx, fy, tau (3), seat_y, seat_vy, hat, q (3), seat_x.
+        quantities = ca.vertcat(*(ca.vec(v) for v in _motion_quantities(body, q, dq, ddq)), q,
+                                body.points["seat"].value(q)[0])
         f = ca.Function("quantities", [s, zs], [quantities], {"cse": True})
         return lambda zm: f.map(n)(np.linspace(0.0, 1.0, n)[None, :], zm)
 
@@ -450,6 +554,18 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     rows += [rise[7, :], rise[6, 1:] - rise[6, 0]]  # the seat point goes up only
     rows += [part[8, :] + max_trunk_flexion_rad for part in (flexion, rise)]
     rows += [rise[10, :], 0.3 - rise[11, :]]  # q_knee >= 0, q_hip <= 0.3 rad
+    for j, (low, high) in enumerate(JOINT_RANGES_RAD.values()):
+        low, high = min(low + joint_margin_rad, q_start[j]), max(high - joint_margin_rad, q_start[j])
+        rows += [part[9 + j, :] - low for part in (flexion, rise)] + [high - part[9 + j, :] for part in (flexion, rise)]
+    # Seated, the motion's contact force must be one that chair and feet can share
+    # (seated_chair_share): inside the friction cone, its ZMP z not beyond the toe, and the
+    # chair's share needed to keep the feet's CoP in front of the heel, (e − z)/(e − a), at most
+    # max_seated_chair_share (with a behind the heel; multiplied out by the vertical force).
+    heel_in, toe_in = heel + seated_margin_m, toe - seated_margin_m
+    fx, fy, zmp = flexion[1, :], flexion[2, :], flexion[0, :]
+    line = flexion[12, :] * fy - flexion[6, :] * fx  # a · T_y / W
+    rows += [fy - 0.3, friction_coefficient * fy - ca.fabs(fx), toe_in - zmp,
+             max_seated_chair_share * (heel_in * fy - line) - (heel_in - zmp) * fy]
     t1m, t2m = plan[names.index("flexion_duration_s")], plan[names.index("rise_duration_s")]
     rows += [t1m - min_seat_off_fraction * (t1m + t2m)]
     constraints = ca.vertcat(*(ca.vec(r) for r in rows))

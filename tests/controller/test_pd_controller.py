@@ -8,8 +8,8 @@ import pytest
 import scipy.linalg
 
 from components.controller.pd_controller import (
-    PD_PARAMETERS, PLAN_NAMES, STATES, build_pd_controller, closed_loop_poles, lqr_gain, make_step, pd_controller_spec,
-    plan_rise, planned_motion, planned_start)
+    DIAGNOSTIC_OUTPUTS, PD_PARAMETERS, PLAN_NAMES, STATES, build_pd_controller, closed_loop_poles, lqr_gain,
+    make_step, pd_controller_spec, plan_rise, planned_motion, planned_start)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from cosim.component import ComponentError
 from cosim.components import FmuComponent
@@ -166,6 +166,7 @@ def test_cop_limiter_keeps_the_model_cop_in_the_foot_after_seat_off(body, seated
             outside[limiter] += out
             checked += limiter == 1.0
     assert checked > 30
+    assert checked > 30
     assert outside[1.0] == 0
     assert outside[0.0] > 0
 
@@ -185,3 +186,71 @@ def test_the_planned_reference_is_the_same_whatever_the_blas_threads():
         outputs.add(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                    check=True).stdout)
     assert len(outputs) == 1
+
+
+SATURATED = [port.name for port in DIAGNOSTIC_OUTPUTS].index("torque_saturated")
+
+
+def _seated_wrench(body, q, dq, tau):
+    """Feet's ground wrench of the body with its seat point held by the chair, from NumPy alone."""
+    m, jac = body.mass_matrix(q), body.jacobian("seat", q)
+    kkt = np.block([[m, -jac.T], [jac, np.zeros((2, 2))]])
+    rhs = np.concatenate([body.gravity(q) + tau - body.bias(q, dq), -body.drift("seat", q, dq)])
+    solution = np.linalg.solve(kkt, rhs)
+    return body.ground_wrench(q, dq, solution[:3], seat_force=solution[3:]), solution[3:]
+
+
+def test_seated_share_keeps_the_feet_cop_in_the_foot_along_the_flexion(body, seated_q, plan):
+    """On the planned flexion the chair's share of the load, by the lever law, leaves the feet a
+    wrench whose CoP is the seated margin inside heel and toe (Newton–Euler with the chair's force
+    at the seat point), with the feet pushing and both contacts inside their friction cones;
+    at the start it is the share that holds the posture with the smallest torques."""
+    from components.controller.pd_controller import seated_chair_share
+
+    values = {p.name: p.default for p in PD_PARAMETERS} | plan.parameters
+    margin = values["seated_cop_margin_m"]
+    motion = planned_motion(body, seated_q, plan.parameters)
+    seated = motion["time"] < motion["seat_off_s"]
+    weight = body.total_mass_kg * body.params.gravity_m_s2
+    normal = body.jacobian("seat", seated_q)[1]
+    holding = -(normal @ body.gravity(seated_q)) / (normal @ normal) / weight
+    for k in np.nonzero(seated)[0][::10]:
+        q, dq, ddq = motion["q"][k], motion["dq"][k], motion["ddq"][k]
+        for scheduled in (0.0, 0.5 * holding, holding):
+            share, force = (np.array(v).ravel() for v in seated_chair_share(body, q, dq, ddq, scheduled, margin))
+            assert 0.0 <= share[0] <= 1.0
+            wrench = body.ground_wrench(q, dq, ddq, seat_force=force)
+            assert wrench[1] > 0.05 * weight and abs(wrench[0]) < 0.6 * wrench[1] and abs(force[0]) <= 0.6 * force[1] + 1e-9
+            cop = wrench[2] / wrench[1]
+            assert body.heel[0] + margin - 1e-9 <= cop <= body.toe[0] - margin + 1e-9, (k, scheduled, cop)
+    # at rest the scheduled share of the smallest holding torques is kept when it is inside the band
+    share, _ = seated_chair_share(body, seated_q, np.zeros(3), np.zeros(3), holding, margin)
+    assert float(share) == pytest.approx(holding, rel=1e-12)
+
+
+def test_seated_cop_limiter_keeps_the_held_body_cop_in_the_foot(body, seated_q, plan):
+    """Seated, off the path (perturbed velocities, torques), the step's ankle torque gives the body
+    whose seat point the chair holds a feet CoP inside the seated margin (checked with an
+    independent NumPy solve of the constrained dynamics); without the limiter some leave the foot."""
+    step = make_step(body, lqr_gain(body))
+    values = {p.name: p.default for p in PD_PARAMETERS} | plan.parameters
+    margin = values["seated_cop_margin_m"]
+    motion = planned_motion(body, seated_q, plan.parameters)
+    x = np.concatenate([[1.0, 0.0], seated_q, np.zeros(len(STATES) - 5)])
+    rng = np.random.default_rng(11)
+    outside = {0.0: 0, 1.0: 0}
+    checked = 0
+    seated = np.nonzero((motion["time"] > values["onset_s"]) & (motion["time"] < motion["seat_off_s"] - 0.01))[0]
+    for k in rng.choice(seated, 40):
+        state = np.concatenate([motion["q"][k] + rng.normal(0, 0.02, 3), motion["dq"][k] + rng.normal(0, 0.5, 3)])
+        for limiter in (0.0, 1.0):
+            p = [values[r.name] if r.name != "cop_limiter" else limiter for r in PD_PARAMETERS]
+            y = np.array(step(x, state, p, motion["time"][k])[1]).ravel()
+            if y[3 + SATURATED]:
+                continue  # a saturated torque is not the limiter's
+            wrench, _ = _seated_wrench(body, state[:3], state[3:], y[:3])
+            checked += limiter == 1.0
+            outside[limiter] += not (body.heel[0] + margin - 1e-6 <= wrench[2] / wrench[1] <= body.toe[0] - margin + 1e-6)
+    assert checked > 30
+    assert outside[1.0] == 0
+    assert outside[0.0] > 0
