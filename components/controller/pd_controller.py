@@ -77,6 +77,11 @@ PLAN_NAMES = ("flexion_duration_s", "rise_duration_s", "trunk_flexion_rad", "tru
               "trunk_acceleration_at_seat_off_rad_s2") + tuple(
     f"rise_shape_{k}_{j}" for j in JOINTS for k in (1, 2))
 
+#: Bounds of the path parameters in :func:`plan_rise` (the others: ±20 rad): the slowest
+#: planned movement is ``onset_s`` + 1.0 s + 2.0 s.
+PLAN_BOUNDS = dict(flexion_duration_s=(0.3, 1.0), rise_duration_s=(0.9, 2.0), trunk_flexion_rad=(0.1, 1.4),
+                   trunk_rate_at_seat_off_rad_s=(0.0, 4.0), trunk_acceleration_at_seat_off_rad_s2=(-20.0, 20.0))
+
 PD_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("onset_s", "s", 0.2, "start of the movement (time since the first sample)", 0.0),
     Parameter("flexion_duration_s", "s", 0.7207, "seated trunk flexion segment, ends at the planned seat-off", 0.0, True),
@@ -577,8 +582,7 @@ def plan_rise(body: SymbolicBody, q_start, onset_s: float = 0.2, zmp_lead_s: flo
     cons_f = ca.Function("constraints", [z], [constraints])
     jac_f = ca.Function("constraints_jacobian", [z], [ca.jacobian(constraints, z)])
 
-    bounds = dict(flexion_duration_s=(0.3, 1.0), rise_duration_s=(0.9, 2.0), trunk_flexion_rad=(0.1, 1.4),
-                  trunk_rate_at_seat_off_rad_s=(0.0, 4.0), trunk_acceleration_at_seat_off_rad_s2=(-20.0, 20.0))
+    bounds = PLAN_BOUNDS
     start = {p.name: p.default for p in PD_PARAMETERS}
     start.update(initial or {})
     z0 = np.array([start[name] for name in names] + [0.0])
