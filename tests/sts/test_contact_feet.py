@@ -48,3 +48,16 @@ def test_the_feet_stay_flat_and_in_place_after_seat_off(rise):
 
     params = BodyParameters.from_subject(92.0, 1.93)
     assert heel_x > params.heel_x_m + 0.01 and toe_x < params.toe_x_m - 0.01
+
+
+@pytest.mark.parametrize("name", ["sts_pd_contact", "sts_pd_human"])
+def test_the_pd_rise_on_contact_feet_is_physically_valid(name):
+    """On heel/toe feet, with ideal actuators and with torque generators, the PD's rise is a
+    success: stood, and every validity check clean over the whole run, seated included (the
+    feet's CoP in the foot, no sliding, joints inside the human ranges)."""
+    from components.sts.report import summarize
+
+    scenario, base = load_scenario(SCENARIOS / f"{name}.yaml", {"postprocess": None})
+    summary = summarize(run_scenario(scenario, base, name), None)
+    assert summary["outcome"]["value"] == "stood", summary["invalid_because"]["value"]
+    assert summary["check_cop_outside_foot"]["value"] < -0.005  # at least 5 mm inside, seated too
