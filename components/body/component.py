@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from components.body.plant import BodyPlant
-from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
+from components.body.ports import DEVICE_INPUTS, INPUTS, OUTPUTS, PARAMETERS
 from cosim.component import Component, ComponentError, Variable
 
 #: Bump when the model's equations or outputs change (2: outputs from one compiled function,
@@ -41,7 +41,7 @@ class BodyComponent(Component):
     Notes
     -----
     Until the first ``set_real`` of the torques, the inputs hold :attr:`static_torques`, which
-    keep the initial posture at rest.
+    keep the initial posture at rest; the device torques ``device_tau_*`` hold 0.
     """
 
     kind = "native Python (Exudyn)"
@@ -52,12 +52,13 @@ class BodyComponent(Component):
         self.options = dict(foot_model=foot_model, integrator=integrator, internal_step_s=internal_step_s, table=table)
         if actuator != "ideal":  # the default leaves the fingerprint of existing runs as it was
             self.options["actuator"] = actuator
-        variables = [Variable(n, "input", unit=u, start=0.0, description=d) for n, u, d in INPUTS]
+        variables = [Variable(n, "input", unit=u, start=0.0, description=d) for n, u, d in (*INPUTS, *DEVICE_INPUTS)]
         variables += [Variable(n, "output", unit=u, start=0.0, description=d) for n, u, d in OUTPUTS]
         variables += [Variable(p.name, "parameter", type=p.type, unit=p.unit, start=p.default,
                                description=p.description, variability="fixed") for p in PARAMETERS]
         self._variables = tuple(variables)
-        self._n_in, self._n_out = len(INPUTS), len(OUTPUTS)
+        self._n_in, self._n_out = len(INPUTS) + len(DEVICE_INPUTS), len(OUTPUTS)
+        self._n_torques = len(INPUTS)
         self._values = np.array([float(v.start) for v in variables])
         self.plant: BodyPlant | None = None
 
@@ -83,7 +84,8 @@ class BodyComponent(Component):
         first_parameter = self._n_in + self._n_out
         for i, p in enumerate(PARAMETERS):
             self._values[first_parameter + i] = float(self.plant.parameters[p.name])
-        self._values[:self._n_in] = self.plant.static_torques
+        self._values[:self._n_torques] = self.plant.static_torques
+        self._values[self._n_torques:self._n_in] = 0.0
         self._values[self._n_in:first_parameter] = self.plant.outputs
 
     def set_real(self, references: np.ndarray, values: np.ndarray) -> None:
@@ -97,10 +99,10 @@ class BodyComponent(Component):
         out[:] = self._values[references]
 
     def real_writer(self, references: np.ndarray, values: np.ndarray):
-        # The usual binding, all torques in port order, needs neither the check nor the
+        # The usual binding, all human torques in port order, needs neither the check nor the
         # fancy indexing of set_real on every step: a slice copy.
-        if np.array_equal(references, np.arange(self._n_in)):
-            torques = self._values[:self._n_in]
+        if np.array_equal(references, np.arange(self._n_torques)):
+            torques = self._values[:self._n_torques]
 
             def write() -> None:
                 torques[:] = values
@@ -119,11 +121,11 @@ class BodyComponent(Component):
 
     def do_step(self, time: float, step: float) -> None:
         plant = self._require_plant()
-        tau = self._values[:self._n_in]
-        if not all(map(math.isfinite, tau.tolist())):
-            raise ComponentError(f"body: non-finite joint torques at t={time:.6f} s: {tau}")
+        inputs = self._values[:self._n_in]
+        if not all(map(math.isfinite, inputs.tolist())):
+            raise ComponentError(f"body: non-finite joint torques at t={time:.6f} s: {inputs}")
         try:
-            plant.step(tau, time + step)
+            plant.step(inputs[:self._n_torques], time + step, inputs[self._n_torques:])
         except (RuntimeError, FloatingPointError) as error:
             raise ComponentError(f"body: {error}") from error
         self._values[self._n_in:self._n_in + self._n_out] = plant.outputs

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
-from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
+from components.body.ports import DEVICE_INPUTS, INPUTS, OUTPUTS, PARAMETERS
 
 #: Read from the FMU's resources: the structural options chosen at build time.
 OPTIONS_FILE = "body_fmu_options.json"
@@ -49,7 +49,7 @@ class StsBody(Fmi2Slave):
         #: Torque inputs the importer has set (a value set during initialisation must stand).
         self._torques_set: set[str] = set()
         self._outputs = [0.0] * len(OUTPUTS)
-        for name, _, text in INPUTS:
+        for name, _, text in (*INPUTS, *DEVICE_INPUTS):
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=text))
         #: Value reference of each output to its index in ``_outputs``.
@@ -116,8 +116,9 @@ class StsBody(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         tau = [getattr(self, name) for name, _, _ in INPUTS]
+        device = [getattr(self, name) for name, _, _ in DEVICE_INPUTS]
         try:
-            self.plant.step(tau, current_time + step_size)
+            self.plant.step(tau, current_time + step_size, device)
         except (RuntimeError, FloatingPointError) as error:
             self.log(f"body: {error}")
             return False

@@ -192,17 +192,23 @@ class BodyPlant:
     def time(self) -> float:
         return self.body.time
 
-    def step(self, tau: np.ndarray, end_time: float) -> None:
+    def step(self, tau: np.ndarray, end_time: float, device: np.ndarray | None = None) -> None:
         """Hold the joint torque request ``tau`` (3,) N m and integrate to ``end_time`` s.
 
         The actuator turns the request into the torque applied over the step (the request
-        itself for the ideal actuator), from the joint state at its start.
+        itself for the ideal actuator), from the joint state at its start. ``device`` (3,) N m,
+        an assistive device's joint torques, is added to it as given (held over the step too)
+        and is not part of the human's ``tau_actual_*``.
         """
         function = self.output_function
         outputs = self.outputs
         applied = self.actuator.step(tau, outputs[0:3], outputs[3:6], end_time - self.body.time)
         function.request[:] = tau
-        self.body.set_torques(applied)
+        if device is not None and any(device):
+            # only when the device acts: without it the torques are the human's bits
+            self.body.set_torques(applied + np.asarray(device, float))
+        else:
+            self.body.set_torques(applied)
         self.body.advance_to(end_time)
         function.applied[:] = applied
         function.activation[:] = self.actuator.activation

@@ -14,6 +14,15 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
     ("tau_hip", "N.m", "hip torque on the HAT (both legs), about +z"),
 )
 
+#: Torques of an assistive device worn at the joints (an exoskeleton), added to what the
+#: human's actuators apply; they bypass the torque generators, so ``tau_actual_*`` stays the
+#: human's own effort. 0 (the default) leaves a run as it was without them.
+DEVICE_INPUTS: tuple[tuple[str, str, str], ...] = (
+    ("device_tau_ankle", "N.m", "device torque at the ankle, on the shank (both legs), about +z"),
+    ("device_tau_knee", "N.m", "device torque at the knee, on the thigh (both legs), about +z"),
+    ("device_tau_hip", "N.m", "device torque at the hip, on the HAT (both legs), about +z"),
+)
+
 OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("q_ankle", "rad", "shank w.r.t. the foot"),
     ("q_knee", "rad", "thigh w.r.t. the shank"),
@@ -117,5 +126,6 @@ PARAMETERS: tuple[Parameter, ...] = (
 
 PARAMETER_DEFAULTS: dict[str, float | bool] = {p.name: p.default for p in PARAMETERS}
 INPUT_NAMES = tuple(name for name, _, _ in INPUTS)
+DEVICE_INPUT_NAMES = tuple(name for name, _, _ in DEVICE_INPUTS)
 OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUTS)
 OUTPUT_INDEX = {name: i for i, name in enumerate(OUTPUT_NAMES)}
