@@ -11,7 +11,9 @@ Definitions (Schenkman et al., 1990, for the phases):
 - phases: *flexion-momentum* onset → seat-off; *momentum transfer* seat-off → maximal ankle
   dorsiflexion; *extension* maximal dorsiflexion → stood up;
 - torques are what acted on the joints (the body's actuator output when recorded, else the
-  request), reported **per leg** (the model lumps both legs) and per kg of body mass;
+  request), reported **per leg** (the model lumps both legs) and per kg of body mass; an
+  assistive device's torques (the body's ``device_tau_*``) are not the human's and are
+  reported apart (work, peak torque, interaction power);
   extensor senses: knee τ < 0, hip τ > 0, ankle plantar-flexor τ > 0 (docs/conventions.md).
 """
 
@@ -126,6 +128,41 @@ def outcome(rise: Rise, seat_off: float | None, stood_at: float | None) -> str:
     return "did_not_finish"
 
 
+def joint_work(time: np.ndarray, torque: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
+    """Positive and negative work (J) of joint torques ``torque`` (n, 3) over velocities ``dq``.
+
+    Per joint the power ``τ q̇`` is split into its positive and negative parts, each integrated
+    by the trapezoidal rule and summed over the joints: what the actuators delivered and what
+    they absorbed (work done by one joint is not cancelled by another's absorption).
+    """
+    power = torque * dq
+    dt = np.diff(time)[:, None]
+
+    def integral(p):
+        return float(np.sum(0.5 * (p[1:] + p[:-1]) * dt))
+
+    return integral(np.maximum(power, 0.0)), integral(np.minimum(power, 0.0))
+
+
+def device_metrics(rise: Rise) -> dict:
+    """What an assistive device did (when its torques were recorded), beside the human's effort.
+
+    Interaction power is the device's power into the wearer's joints, ``Σ τ_device · q̇``.
+    """
+    if rise.device_tau is None:
+        return {}
+    tau = rise.device_tau
+    positive, negative = joint_work(rise.time, tau, rise.dq)
+    interaction = np.sum(tau * rise.dq, axis=1)
+    return {
+        "device_positive_work_j": metric(positive, "J"),
+        "device_negative_work_j": metric(negative, "J"),
+        "peak_interaction_power_w": metric(float(np.max(np.abs(interaction), initial=0.0)), "W"),
+        "peak_device_knee_extensor_torque_nm": metric(float(np.max(-tau[:, 1], initial=0.0)) + 0.0, "N.m"),
+        "peak_device_hip_extensor_torque_nm": metric(float(np.max(tau[:, 2], initial=0.0)), "N.m"),
+    }
+
+
 def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: dict[str, np.ndarray] | None = None,
             setting: validity.Setting = validity.Setting(), wrench_check=None) -> dict:
     """All outcome metrics of ``rise`` as ``{name: {"value", "unit", "reference"?, "in_range"?}}``.
@@ -204,6 +241,9 @@ def compute(rise: Rise, plate: dict[str, np.ndarray] | None = None, controller: 
         "com_horizontal_travel_m": metric(float(np.ptp(rise.com[:, 0])), "m"),
         "min_cop_margin_after_seat_off_m": metric(cop_margin, "m"),
         "min_plate_cop_margin_after_seat_off_m": metric(plate_cop_margin, "m"),
+        # the human's own actuators (the device's torques are apart, below)
+        "human_positive_work_j": metric(joint_work(t, torque, rise.dq)[0], "J"),
+        **device_metrics(rise),
     }
     for finding in found:
         summary[f"check_{finding.name}"] = metric(finding.value, finding.unit)

@@ -33,6 +33,9 @@ class Rise:
         request ``tau``), when recorded.
     torque_margin : (n, 3) or None
         ``1 − |request| / limit`` of the body's torque generators (≤ 0: saturated), when recorded.
+    device_tau : (n, 3) N.m or None
+        An assistive device's joint torques (the body's ``device_tau_*`` inputs), when recorded;
+        they act besides ``tau_actual``, which stays the human's own.
     com, com_v, com_a : (n, 2) m, m/s, m/s2
     angular_momentum : (n,) kg.m2/s
         About the CoM.
@@ -67,6 +70,7 @@ class Rise:
     torque_margin: np.ndarray | None = None
     chair_normal: np.ndarray | None = None
     chair_tangential: np.ndarray | None = None
+    device_tau: np.ndarray | None = None
 
     @classmethod
     def from_frame(cls, frame: pd.DataFrame, params: BodyParameters, body: str = "body",
@@ -102,6 +106,8 @@ class Rise:
             if has(*[f"torque_margin_{j}" for j in joints]) else None,
             chair_normal=col("chair_normal_force") if has("chair_normal_force") else None,
             chair_tangential=col("chair_tangential_force") if has("chair_tangential_force") else None,
+            device_tau=np.column_stack([col(f"device_tau_{j}") for j in joints])
+            if has(*[f"device_tau_{j}" for j in joints]) else None,
         )
 
     @property

@@ -197,3 +197,25 @@ def test_sitting_back_and_falling_are_outcomes(valid):
     summary = compute(cut)
     assert summary["motion"]["value"] == "did_not_finish"
     assert summary["peak_knee_extensor_torque_nm_per_kg"]["not_rated"] == "outcome did_not_finish"
+
+
+def test_work_of_a_constant_knee_extensor_is_torque_times_the_knee_extension(synthetic):
+    """A device holding 50 N.m of knee extension over a monotonic extension does 50 N.m x Δq of work."""
+    rise, params, q0 = synthetic
+    c = 50.0
+    zero = np.zeros_like(rise.time)
+    assisted = dataclasses.replace(rise, device_tau=np.column_stack([zero, zero - c, zero]))
+    summary = compute(assisted)
+    assert summary["device_positive_work_j"]["value"] == pytest.approx(c * (q0[1] - rise.q[-1, 1]), rel=1e-6)
+    assert summary["device_negative_work_j"]["value"] == pytest.approx(0.0, abs=1e-12)
+    assert summary["peak_device_knee_extensor_torque_nm"]["value"] == c
+    assert summary["peak_device_hip_extensor_torque_nm"]["value"] == 0.0
+    assert summary["peak_interaction_power_w"]["value"] == pytest.approx(c * np.max(np.abs(rise.dq[:, 1])))
+    # the human's effort is what its own torques did, whatever the device adds
+    alone = compute(rise)
+    assert "device_positive_work_j" not in alone
+    assert summary["human_positive_work_j"]["value"] == alone["human_positive_work_j"]["value"]
+    power = rise.tau * rise.dq
+    expected = sum(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(rise.time)) for p in np.maximum(power, 0.0).T)
+    assert alone["human_positive_work_j"]["value"] == pytest.approx(expected, rel=1e-12)
+    assert alone["human_positive_work_j"]["value"] > 0.0
