@@ -1,0 +1,137 @@
+"""Ports and parameters of the device FMUs (knee-hip exoskeleton): the one place they are defined.
+
+Two FMUs (see ``README.md``): the **actuator** (``device_actuator``), the physical drive worn at
+the knee and hip, mechanically coupled to the body every base step; and the **controller**
+(``device_controller``), which senses the wearer, chooses the assistance and commands the
+actuator at its own period, over links with their own latency.
+
+Both legs are lumped as in the body: every torque, stiffness, inertia and power here is the
+sum over the two legs' actuators (a device of 60 N·m per leg is ``peak_torque_* = 120``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from cosim.fmus.spec import Port
+
+#: The joints the device acts on, in the order of every per-joint vector of this package.
+JOINTS: tuple[str, ...] = ("knee", "hip")
+
+#: Extension direction of each joint's torque (docs/conventions.md: knee extensor τ < 0,
+#: hip extensor τ > 0).
+EXTENSION_SIGN: tuple[float, ...] = (-1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A parameter with its default, unit, meaning and the range it must lie in."""
+
+    name: str
+    default: float
+    unit: str
+    description: str
+    lower: float = float("-inf")
+    upper: float = float("inf")
+    lower_strict: bool = False
+
+    def port(self) -> Port:
+        return Port(self.name, self.unit, float(self.default), self.description)
+
+    def message(self) -> str:
+        parts = []
+        if self.lower > float("-inf"):
+            parts.append(f"{'>' if self.lower_strict else '>='} {self.lower:g}")
+        if self.upper < float("inf"):
+            parts.append(f"<= {self.upper:g}")
+        return f"{self.name} must be {' and '.join(parts)}"
+
+
+def checks(rules: tuple[Rule, ...]) -> tuple[tuple[str, ca.Function], ...]:
+    """The FMU's parameter checks: ``(message, p -> 1 if valid else 0)`` per bounded rule."""
+    p = ca.SX.sym("p", len(rules))
+    out = []
+    for i, rule in enumerate(rules):
+        if rule.lower == float("-inf") and rule.upper == float("inf"):
+            continue
+        ok = p[i] > rule.lower if rule.lower_strict else p[i] >= rule.lower
+        ok = ca.logic_and(ok, p[i] <= rule.upper)
+        out.append((rule.message(), ca.Function(f"check_{rule.name}", [p], [ca.if_else(ok, 1.0, 0.0)])))
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------- the actuator
+
+ACTUATOR_KINDS = ("series_elastic", "ideal")
+
+#: Defaults (both legs) within what powered knee exoskeletons with series-elastic drives
+#: report: a few tens of N·m per leg for sit-to-stand, closed-loop torque bandwidths of the
+#: order of 10 Hz, springs of a few hundred N·m/rad per leg (e.g. "Design and control of an
+#: active knee orthosis driven by a rotary series elastic actuator", dos Santos, Caurin &
+#: Siqueira; "Series-elastic actuator with two degree-of-freedom PID control improves torque
+#: control in a powered knee exoskeleton", Sarkisian, Gabert & Lenzi, Wearable Technologies
+#: 2023). They are design choices of that order, not one device's datasheet.
+ACTUATOR_PARAMETERS: tuple[Rule, ...] = (
+    Rule("actuator", 0.0, "1", "0: series-elastic drive; 1: ideal torque source with a first-order lag", 0.0, 1.0),
+    Rule("peak_torque_knee", 120.0, "N.m", "knee drive torque limit (both legs)", 0.0, lower_strict=True),
+    Rule("peak_torque_hip", 120.0, "N.m", "hip drive torque limit (both legs)", 0.0, lower_strict=True),
+    Rule("peak_power_knee", 300.0, "W", "knee drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
+    Rule("peak_power_hip", 300.0, "W", "hip drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
+    Rule("spring_stiffness", 300.0, "N.m/rad", "series spring stiffness at the joint (both legs)", 0.0,
+         lower_strict=True),
+    Rule("motor_inertia", 0.1, "kg.m2", "motor and gear inertia reflected to the joint (both legs)", 0.0,
+         lower_strict=True),
+    Rule("motor_damping", 0.5, "N.m.s/rad", "viscous friction of motor and gear at the joint (both legs)", 0.0),
+    Rule("bandwidth_hz", 10.0, "Hz", "closed-loop torque bandwidth (natural frequency of the torque loop)", 0.0,
+         lower_strict=True, upper=100.0),
+    Rule("damping_ratio", 0.7, "1", "damping ratio of the closed torque loop", 0.0, lower_strict=True, upper=5.0),
+)
+ACTUATOR_INDEX = {rule.name: i for i, rule in enumerate(ACTUATOR_PARAMETERS)}
+
+ACTUATOR_INPUTS: tuple[Port, ...] = (
+    *(Port(f"tau_command_{j}", "N.m", 0.0, f"{j} torque the device controller commands") for j in JOINTS),
+    *(Port(f"dq_{j}", "rad/s", 0.0, f"{j} velocity (the drive's output turns with the joint)") for j in JOINTS),
+)
+
+ACTUATOR_OUTPUTS: tuple[Port, ...] = (
+    *(Port(f"tau_{j}", "N.m", 0.0, f"{j} torque the device applies to the wearer (both legs)") for j in JOINTS),
+    *(Port(f"interaction_power_{j}", "W", 0.0, f"{j} power into the wearer's joint, tau * dq") for j in JOINTS),
+    *(Port(f"motor_power_{j}", "W", 0.0, f"{j} drive's mechanical power u * w (series elastic; ideal: tau * dq)")
+      for j in JOINTS),
+    *(Port(f"deflection_{j}", "rad", 0.0, f"{j} series spring deflection (0 for the ideal drive)") for j in JOINTS),
+    *(Port(f"saturated_{j}", "1", 0.0, f"1 while the {j} drive is at its torque or power limit") for j in JOINTS),
+)
+
+ACTUATOR_STATES: tuple[Port, ...] = (
+    *(Port(f"spring_deflection_{j}", "rad", 0.0, f"{j} motor angle minus joint angle") for j in JOINTS),
+    *(Port(f"motor_velocity_{j}", "rad/s", 0.0, f"{j} motor velocity at the joint") for j in JOINTS),
+    *(Port(f"ideal_torque_{j}", "N.m", 0.0, f"{j} torque of the ideal drive (its lag state)") for j in JOINTS),
+)
+
+# ---------------------------------------------------------------------------- the controller
+
+CONTROLLER_PARAMETERS: tuple[Rule, ...] = (
+    Rule("knee_fraction", 0.4, "1", "share of the quasi-static knee extensor torque the device supplies", 0.0, 1.0),
+    Rule("hip_fraction", 0.0, "1", "share of the quasi-static hip extensor torque the device supplies", 0.0, 1.0),
+    Rule("max_command_knee", 120.0, "N.m", "largest knee command (both legs)", 0.0),
+    Rule("max_command_hip", 120.0, "N.m", "largest hip command (both legs)", 0.0),
+    Rule("wearer_weight_n", 0.0, "N",
+         "weight the seat sensor is referred to; 0: the device model's mass times g", 0.0),
+)
+CONTROLLER_INDEX = {rule.name: i for i, rule in enumerate(CONTROLLER_PARAMETERS)}
+
+CONTROLLER_INPUTS: tuple[Port, ...] = (
+    Port("q_knee", "rad", 0.0, "knee encoder"),
+    Port("q_hip", "rad", 0.0, "hip encoder"),
+    Port("shank_angle", "rad", 0.0, "shank IMU: the shank's angle to the vertical (body convention)"),
+    Port("seat_force", "N", 0.0, "seat load cell: normal force of the seat on the wearer"),
+)
+
+CONTROLLER_OUTPUTS: tuple[Port, ...] = (
+    *(Port(f"tau_command_{j}", "N.m", 0.0, f"{j} torque command to the drive (both legs)") for j in JOINTS),
+    *(Port(f"support_{j}", "N.m", 0.0, f"{j} quasi-static torque of the device's model (both legs)") for j in JOINTS),
+    Port("leg_load_fraction", "1", 0.0, "share of the weight the legs carry, 1 - seat force / weight"),
+    Port("input_fault", "1", 0.0, "1 when a sensor reading is not finite (the command is then 0)"),
+)
