@@ -254,3 +254,15 @@ def test_seated_cop_limiter_keeps_the_held_body_cop_in_the_foot(body, seated_q, 
     assert checked > 30
     assert outside[1.0] == 0
     assert outside[0.0] > 0
+
+
+def test_pd_outputs_finite_torques_for_any_finite_state(body):
+    """Random finite postures, velocities and times, seated and after: the seated constrained
+    solve, the lever-law share and the limiters never give a non-finite torque."""
+    step = make_step(body, lqr_gain(body)).map(2000)
+    rng = np.random.default_rng(5)
+    x = np.tile(np.concatenate([[1.0, 0.0, -0.1, 1.6, -1.5], np.zeros(len(STATES) - 5)])[:, None], (1, 2000))
+    u = np.vstack([rng.uniform(-3.0, 3.0, (3, 2000)), rng.uniform(-20.0, 20.0, (3, 2000))])
+    p = np.tile(np.array([r.default for r in PD_PARAMETERS])[:, None], (1, 2000))
+    y = np.array(step(x, u, p, rng.uniform(0.0, 4.0, (1, 2000)))[1])
+    assert np.isfinite(y[:3]).all()
