@@ -105,19 +105,22 @@ def _print_summary(console, summary: dict) -> None:
 def cmd_info(args) -> int:
     from rich.table import Table
 
+    from .plan import compile, feedback_loops
     from .scenario import load_scenario
-    from .system import assemble, feedback_loops
+    from .system import assemble
 
     console = _console(False)
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
     system = assemble(scenario, base_dir, args.scenario)
     try:
+        plan = compile(system)
         table = Table(title=f"components ({scenario.algorithm}, step {scenario.step_s:g} s, {scenario.duration_s:g} s)")
         for col in ("name", "kind", "period", "inputs", "outputs", "parameters", "notes"):
             table.add_column(col)
-        for name, comp in system.components.items():
+        for slot in plan.in_declaration_order():
+            comp = slot.component
             count = lambda c: str(sum(v.causality == c for v in comp.variables))  # noqa: E731
-            table.add_row(name, comp.kind, f"{scenario.period_of(name) * 1e3:g} ms", count("input"), count("output"),
+            table.add_row(slot.name, comp.kind, f"{slot.period_s * 1e3:g} ms", count("input"), count("output"),
                           count("parameter"), comp.notes)
         console.print(table)
         if scenario.values:
@@ -129,17 +132,16 @@ def cmd_info(args) -> int:
         links = Table(title="links")
         for col in ("name", "from → to", "signals", "latency", "impairments"):
             links.add_column(col)
-        for link in system.links:
-            spec = link.spec
-            impair = [f"jitter ≤ {link.timing.jitter_steps * scenario.step_s * 1e3:g} ms" if spec.jitter_s else "",
-                      f"loss {spec.loss_probability:g}" if spec.loss_probability else "",
-                      f"noise σ={spec.noise_std:g}" if spec.noise_std else "",
-                      f"quantum {spec.quantization:g}" if spec.quantization else "",
-                      f"saturation {list(spec.saturation)}" if spec.saturation else ""]
-            links.add_row(link.name, f"{link.source} → {link.target}", str(len(link.source_vars)),
-                          f"{link.timing.delay_steps * scenario.step_s * 1e3:g} ms", ", ".join(i for i in impair if i) or "-")
+        for link in plan.links:
+            impair = [f"jitter ≤ {link.jitter_s * 1e3:g} ms" if scenario.links[link.name].jitter_s else "",
+                      f"loss {link.loss_probability:g}" if link.loss_probability else "",
+                      f"noise σ={link.noise_std:g}" if link.noise_std else "",
+                      f"quantum {link.quantization:g}" if link.quantization else "",
+                      f"saturation {list(link.saturation)}" if link.saturation else ""]
+            links.add_row(link.name, f"{link.source} → {link.target}", str(link.size),
+                          f"{link.latency_s * 1e3:g} ms", ", ".join(i for i in impair if i) or "-")
         console.print(links)
-        loops = feedback_loops(system)
+        loops = feedback_loops(plan)
         if loops:
             console.print("[bold]feedback loops[/] (effective delay = co-simulation step delays + link latencies):")
             for loop in loops:

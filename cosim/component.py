@@ -11,7 +11,7 @@ to references once and then moves values through preallocated NumPy arrays.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -39,6 +39,25 @@ class Variable:
     start: float | int | bool | None = None
     description: str = ""
     variability: str = "continuous"
+
+
+@dataclass(frozen=True)
+class FmiFunctions:
+    """A set-up FMU instance as a compiled caller sees it: its C entry points and value references.
+
+    ``handle`` is the ``fmi2Component``; ``set_real``, ``get_real`` and ``do_step`` are the
+    addresses of ``fmi2SetReal``, ``fmi2GetReal`` and ``fmi2DoStep`` of the loaded library;
+    ``value_references[r]`` is the FMI value reference of variable ``r`` (its index in
+    :attr:`Component.variables`); ``failure(call, status, time)`` words a failed call as the
+    component itself does.
+    """
+
+    handle: int
+    set_real: int
+    get_real: int
+    do_step: int
+    value_references: np.ndarray
+    failure: Callable[[str, int, float], str]
 
 
 class Component(ABC):
@@ -102,6 +121,14 @@ class Component(ABC):
 
     def terminate(self) -> None:
         """Release resources. Safe to call more than once."""
+
+    def fmi_functions(self) -> FmiFunctions | None:
+        """The instance's FMI entry points, for a compiled stepping loop; None when it has none.
+
+        Asked after ``setup``. A component without them (a native one) is stepped by a
+        callback of :meth:`do_step` on the same buffers.
+        """
+        return None
 
     def fingerprint(self) -> str:
         """A stable hash of what defines this component (FMU file hash, model version)."""

@@ -27,10 +27,17 @@ from typing import Any
 
 import numpy as np
 
-from .component import Component, ComponentError, Variable
+from .component import Component, ComponentError, FmiFunctions, Variable
 from .filelock import locked
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+
+# The three calls of the stepping loop, declared here on the FMU's own library (FMI 2.0 types:
+# fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]; fmi2Boolean is an int).
+_REAL_ARRAY_CALL = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t,
+                                    ctypes.POINTER(ctypes.c_double))
+_DO_STEP_CALL = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+_PROTOTYPES = {"fmi2SetReal": _REAL_ARRAY_CALL, "fmi2GetReal": _REAL_ARRAY_CALL, "fmi2DoStep": _DO_STEP_CALL}
 
 #: Folders of FMUs extracted by this process and not yet removed: a safety net at exit for
 #: instances that were never terminated (an interrupted run, an exception in user code).
@@ -155,10 +162,7 @@ class FmuComponent(Component):
             slave.instantiate(callbacks=self._callbacks.struct, loggingOn=False)
         except Exception as exc:
             raise ComponentError(f"{self.instance_name}: fmi2Instantiate failed{self._last_log()}") from exc
-        self._raw = {
-            name: slave._functions[name]
-            for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
-        }
+        self._raw = {name: prototype((name, slave.dll)) for name, prototype in _PROTOTYPES.items()}
         self._component = slave.component
         self._call(lambda: slave.setupExperiment(startTime=start_time), "fmi2SetupExperiment", start_time)
         # parameters before initialisation mode: the state in which FMI 2.0 allows setting
@@ -218,9 +222,19 @@ class FmuComponent(Component):
         return call
 
     def _raise_status(self, function: str, status: int, _keep=None) -> None:
-        raise ComponentError(
-            f"component '{self.instance_name}': {function} returned {_STATUS.get(status, status)}{self._last_log()}"
-        )
+        raise ComponentError(self.failure(function, status))
+
+    def failure(self, call: str, status: int, time: float | None = None) -> str:
+        """The message for FMI ``call`` returning ``status`` (at ``time``, for a step)."""
+        when = f" at t={time:.9g} s" if call == "fmi2DoStep" else ""
+        return f"component '{self.instance_name}': {call} returned {_STATUS.get(status, status)}{when}{self._last_log()}"
+
+    def fmi_functions(self) -> FmiFunctions:
+        def address(name: str) -> int:
+            return ctypes.cast(self._raw[name], ctypes.c_void_p).value
+
+        return FmiFunctions(handle=self._component, set_real=address("fmi2SetReal"), get_real=address("fmi2GetReal"),
+                            do_step=address("fmi2DoStep"), value_references=self._vr, failure=self.failure)
 
     def real_writer(self, references: np.ndarray, values: np.ndarray):
         return self._bind("fmi2SetReal", references, values)
@@ -239,10 +253,7 @@ class FmuComponent(Component):
     def do_step(self, time: float, step: float) -> None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)
         if status > 1:
-            raise ComponentError(
-                f"component '{self.instance_name}': fmi2DoStep returned {_STATUS.get(status, status)}"
-                f" at t={time:.9g} s{self._last_log()}"
-            )
+            raise ComponentError(self.failure("fmi2DoStep", status, time))
 
     def terminate(self) -> None:
         slave, self._slave = self._slave, None

@@ -22,11 +22,11 @@ name) in a fixed order every step, so a run is reproducible whatever else change
 from __future__ import annotations
 
 import hashlib
-import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
+
+from .plan import steps_of
 
 
 @dataclass(frozen=True)
@@ -40,21 +40,9 @@ class LinkTiming:
 
     @classmethod
     def from_seconds(cls, latency_s: float, jitter_s: float, step_s: float, name: str) -> LinkTiming:
-        delay = _steps(latency_s, step_s, f"links.{name}.latency_s")
-        jitter = _steps(jitter_s, step_s, f"links.{name}.jitter_s")
+        delay = steps_of(latency_s, step_s, f"links.{name}.latency_s")
+        jitter = steps_of(jitter_s, step_s, f"links.{name}.jitter_s")
         return cls(delay, jitter, latency_s, jitter_s)
-
-
-def _steps(seconds: float, step_s: float, key: str) -> int:
-    """Seconds → whole steps; a value off the grid is rounded to the nearest step, with a warning."""
-    ratio = seconds / step_s
-    steps = int(round(ratio))
-    if not math.isclose(ratio, steps, rel_tol=1e-9, abs_tol=1e-9):
-        warnings.warn(
-            f"{key}: {seconds} s is not a multiple of step_s={step_s} s; using {steps * step_s:.9g} s",
-            stacklevel=3,
-        )
-    return steps
 
 
 def link_seed(seed: int, name: str) -> np.random.SeedSequence:
@@ -108,6 +96,13 @@ class Link:
         self._held = np.zeros(size)
         self._held_sent = -1
         self._transparent = depth == 1 and loss_probability == 0.0
+
+    @classmethod
+    def from_plan(cls, link, seed: int) -> Link:
+        """The manipulator of a row of the link table (:class:`cosim.plan.LinkPlan`)."""
+        timing = LinkTiming(link.delay_steps, link.jitter_steps, link.latency_s, link.jitter_s)
+        return cls(link.name, link.size, timing, noise_std=link.noise_std, quantization=link.quantization,
+                   saturation=link.saturation, loss_probability=link.loss_probability, seed=seed)
 
     @property
     def is_ideal(self) -> bool:

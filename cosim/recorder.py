@@ -36,19 +36,21 @@ class Recorder:
     def __init__(self, columns: list[str], rows: int, path: Path | None = None):
         self.columns = columns
         shape = (rows, len(columns) + 1)
-        self._data = np.empty(shape) if path is None else np.lib.format.open_memmap(path, "w+", np.float64, shape)
-        self._count = 0
+        #: The table, ``(rows, 1 + len(columns))``: time, then the columns; a compiled loop fills it in place.
+        self.table = np.empty(shape) if path is None else np.lib.format.open_memmap(path, "w+", np.float64, shape)
+        #: Rows recorded so far.
+        self.count = 0
 
     def record(self, time: float, values: np.ndarray) -> None:
         """Store one row: ``values`` (len(columns),) at ``time`` s."""
-        row = self._data[self._count]
+        row = self.table[self.count]
         row[0] = time
         row[1:] = values
-        self._count += 1
+        self.count += 1
 
     def frame(self) -> pd.DataFrame:
         """The recorded rows as a DataFrame with a ``time`` column first."""
-        return pd.DataFrame(self._data[: self._count], columns=["time", *self.columns])
+        return pd.DataFrame(self.table[: self.count], columns=["time", *self.columns])
 
 
 PACKAGES = ("sts-cosim", "fmpy", "casadi", "exudyn", "numpy", "scipy", "control", "pydantic", "pyarrow")

@@ -17,7 +17,8 @@ from .master import Master
 from .outdir import check_out, write_result_folder
 from .recorder import package_versions, write_json
 from .scenario import Scenario, load_scenario
-from .system import assemble, feedback_loops
+from .plan import compile, feedback_loops
+from .system import assemble
 from .trust import UntrustedReference, load_reference, signature_problem
 
 
@@ -84,28 +85,30 @@ def run_scenario(
         out = check_out(out)
     hook = load_postprocess(scenario.postprocess, source) if scenario.postprocess else None
     system = assemble(scenario, base_dir, source)
+    try:
+        plan = compile(system)
+    except BaseException:
+        system.close()
+        raise
     info: dict[str, Any] = {
         "status": "running",
         "source": str(source),
         "scenario": scenario.model_dump(mode="json", by_alias=True),
         "seed": scenario.seed,
         "components": {
-            name: {"kind": comp.kind, "fingerprint": comp.fingerprint(), "period_s": scenario.period_of(name),
-                   **({"fmu": str(system.fmu_paths[name])} if name in system.fmu_paths else {})}
-            for name, comp in system.components.items()
+            slot.name: {"kind": slot.component.kind, "fingerprint": slot.component.fingerprint(), "period_s": slot.period_s,
+                        **({"fmu": str(system.fmu_paths[slot.name])} if slot.name in system.fmu_paths else {})}
+            for slot in plan.in_declaration_order()
         },
-        "links": {
-            link.name: {"pairs": len(link.source_vars), "latency_s": link.timing.delay_steps * scenario.step_s,
-                        "jitter_s": link.timing.jitter_steps * scenario.step_s}
-            for link in system.links
-        },
+        "links": {link.name: {"pairs": link.size, "latency_s": link.latency_s, "jitter_s": link.jitter_s}
+                  for link in plan.links},
         "versions": package_versions(),
         "machine": _machine(),
         "started": started,
     }
     if watch is not None:
         watch.started(info)
-    master = Master(system, profile=profile, kernel=kernel, watch=watch)
+    master = Master(system, profile=profile, kernel=kernel, watch=watch, plan=plan)
     try:
         frame, stats = master.run(progress)
     except RunError as exc:
@@ -130,7 +133,7 @@ def run_scenario(
         setup_s=stats.setup_s,
         stepping_s=stats.stepping_s,
         real_time_factor=scenario.duration_s / stats.stepping_s if stats.stepping_s > 0 else None,
-        loops=[{"path": list(loop.path), "delay_s": loop.total_s} for loop in feedback_loops(system)],
+        loops=[{"path": list(loop.path), "delay_s": loop.total_s} for loop in feedback_loops(plan)],
     )
     if profile:
         info["component_s"] = stats.component_s

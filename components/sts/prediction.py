@@ -53,6 +53,8 @@ import control
 import numpy as np
 import pandas as pd
 
+from cosim.plan import link_steps
+
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 
@@ -284,17 +286,11 @@ def standing_loop(scenario: dict, knee_stop: bool = False) -> StandingLoop:
     a, b = body_plant(components["body"], knee_stop)
     controller = components["controller"]
     step = float(scenario["step_s"])
-    latency = 0.0
-    for link in scenario.get("links", {}).values():
-        sources = link["from"] if isinstance(link["from"], list) else [link["from"]]
-        targets = link["to"] if isinstance(link["to"], list) else [link["to"]]
-        forward = all(str(s).startswith("body.") for s in sources) and all(str(t).startswith("controller.") for t in targets)
-        back = all(str(s).startswith("controller.") for s in sources) and all(str(t).startswith("body.") for t in targets)
-        if forward or back:
-            latency += float(link.get("latency_s") or 0.0)
+    # the links' delays in whole steps, as the run has them (each link rounded on its own)
+    latency_steps = sum(link.delay_steps for link in link_steps(scenario)
+                        if {link.source, link.target} == {"body", "controller"})
     return StandingLoop(a=a, b=b, gain=controller_gain_of(controller), step_s=step,
-                        period_s=float(controller.get("period_s") or step),
-                        latency_steps=int(round(latency / step)))
+                        period_s=float(controller.get("period_s") or step), latency_steps=latency_steps)
 
 
 def _discrete(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

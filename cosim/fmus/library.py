@@ -176,7 +176,7 @@ def _check_numbers(options: dict, what: str, positive: tuple[str, ...] = (), non
     return options
 
 
-_DEMO_PLANT_OPTIONS = {
+DEMO_PLANT_OPTIONS = {
     "mass_kg": 1.0,
     "stiffness_n_per_m": 20.0,
     "damping_n_s_per_m": 2.0,
@@ -190,9 +190,9 @@ def demo_plant_spec(**options) -> FmuSpec:
     """Mass-spring-damper ``m a = F - k q - c v``, ZOH-discretised at ``sample_period_s``.
 
     Input ``force`` (N); outputs ``position`` (m), ``velocity`` (m/s). Options (build-time
-    constants): see ``_DEMO_PLANT_OPTIONS``.
+    constants): see ``DEMO_PLANT_OPTIONS``.
     """
-    o = _check_numbers(_reject_unknown(options, _DEMO_PLANT_OPTIONS, "demo_plant"), "demo_plant",
+    o = _check_numbers(_reject_unknown(options, DEMO_PLANT_OPTIONS, "demo_plant"), "demo_plant",
                        positive=("mass_kg", "sample_period_s"), non_negative=("stiffness_n_per_m", "damping_n_s_per_m"))
     m, k, c = o["mass_kg"], o["stiffness_n_per_m"], o["damping_n_s_per_m"]
     sys = control.ss([[0.0, 1.0], [-k / m, -c / m]], [[0.0], [1.0 / m]], np.eye(2), np.zeros((2, 1)))
@@ -213,7 +213,7 @@ def build_demo_plant(out_dir: Path, **options) -> Path:
     return build_fmu(demo_plant_spec(**options), out_dir)
 
 
-_DEMO_CONTROLLER_OPTIONS = {
+DEMO_CONTROLLER_OPTIONS = {
     "kp_n_per_m": 200.0,
     "ki_n_per_m_s": 50.0,
     "kd_n_s_per_m": 30.0,
@@ -230,7 +230,7 @@ def demo_controller_spec(**options) -> FmuSpec:
     integral ``z_{k+1} = z_k + Ts e_k`` (m s). Gains, setpoint and limit are FMU parameters
     whose start values are the options.
     """
-    o = _check_numbers(_reject_unknown(options, _DEMO_CONTROLLER_OPTIONS, "demo_controller"), "demo_controller",
+    o = _check_numbers(_reject_unknown(options, DEMO_CONTROLLER_OPTIONS, "demo_controller"), "demo_controller",
                        positive=("sample_period_s",), non_negative=("force_limit_n",))
     ts = float(o["sample_period_s"])
     z = casadi.SX.sym("z")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import os
 import subprocess
 import tempfile
@@ -75,6 +76,7 @@ NATIVE_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_int64, ctypes.c_double, ct
 
 _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
+_library_file: str | None = None
 _holding_gil: ctypes.PyDLL | None = None
 _unavailable = False
 
@@ -107,7 +109,7 @@ def _compile(target: Path) -> None:
 
 def load() -> ctypes.CDLL | None:
     """The kernel library, compiled on first use; None (with one warning) if that fails."""
-    global _library, _unavailable
+    global _library, _library_file, _unavailable
     with _lock:
         if _library is not None or _unavailable:
             return _library
@@ -125,7 +127,7 @@ def load() -> ctypes.CDLL | None:
             warnings.warn(f"cosim kernel unavailable, using the Python loop: {exc}", stacklevel=2)
             return None
         _declare(library)
-        _library = library
+        _library, _library_file = library, str(path)
         return library
 
 
@@ -134,7 +136,7 @@ def _declare(library) -> None:
     library.cosim_kernel_run.restype = ctypes.c_int
 
 
-def holding_gil(library: ctypes.CDLL) -> ctypes.PyDLL:
+def holding_gil() -> ctypes.PyDLL:
     """The same library, called without releasing the GIL.
 
     Used when native components are stepped by callbacks: each callback needs the GIL, and
@@ -143,7 +145,7 @@ def holding_gil(library: ctypes.CDLL) -> ctypes.PyDLL:
     global _holding_gil
     with _lock:
         if _holding_gil is None:
-            pydll = ctypes.PyDLL(library._name)
+            pydll = ctypes.PyDLL(_library_file)
             _declare(pydll)
             _holding_gil = pydll
         return _holding_gil
@@ -157,75 +159,93 @@ def _pointer(array: np.ndarray, kind):
     return array.ctypes.data_as(kind)
 
 
+class _Pins:
+    """Arrays handed to C as pointers, kept alive for as long as the struct that points into them."""
+
+    def __init__(self):
+        self.keep: list = []
+
+    def ints(self, values):
+        array = _ints(values)
+        self.keep.append(array)
+        return _pointer(array, _I64P)
+
+    def pointers(self, values):
+        array = (ctypes.c_void_p * max(1, len(values)))(*values)
+        self.keep.append(array)
+        return ctypes.cast(array, _VOIDPP)
+
+    def floats(self, array):
+        if array.dtype != np.float64 or not array.flags.c_contiguous:
+            raise TypeError("kernel buffers must be contiguous float64 arrays")
+        self.keep.append(array)
+        return _pointer(array, _F64P)
+
+
 class KernelRun:
-    """One run's system for the kernel: the arrays it reads, and the calls into C.
+    """One run's plan and buffers as the kernel's system struct, and the calls into C.
 
     Parameters
     ----------
     library : ctypes.CDLL
         From :func:`load`.
-    components : list of FmuComponent or None
-        In stepping order, set up; None for a native component.
-    in_vr, out_vr : (n_in,), (n_out,) uint32
-        Value reference of each global input and output.
-    in_slices, out_slices : list of slice
-        Each component's slices of the global arrays.
-    period_steps : list of int
-    period_s : list of float
-    gathers : list of (src, dst) int arrays
-        Ideal links per component.
-    links : list of list of (delay_steps, src, dst, initial)
-        Latency-only links per component, in transfer order.
-    buffers : dict
-        The master's ``inputs``, ``published``, ``scratch`` and ``pending`` arrays.
-    grid : cosim.timegrid.TimeGrid
-    total_steps : int
-    jacobi, single_rate : bool
-    record_every : int
-    out_cols, out_idx, in_cols, in_idx : int arrays
-        Recorded columns and the global indices they are sampled from.
+    plan : cosim.plan.Plan
+        What runs: slots in stepping order, link table, gathers, record columns, time grid.
+        Every link that is not a gather must be latency-only (:attr:`LinkPlan.latency_only`).
+    buffers : cosim.stepping.Buffers
+        The run's arrays (read and written in place) after set-up: each latency-only link
+        delivers the sender's published value at the start until its first sample arrives.
     table : (rows, 1 + n_cols) float64
         The recorder's table, filled in place.
     natives : list of callable or None
-        Per component, ``step(t, period)`` of a native component (inputs in, step, outputs
-        out on the master's buffers), None for an FMU. An exception it raises stops the
-        kernel (FAILED) and is kept in :attr:`native_error`.
+        Per slot, ``step(t, period)`` of a component without FMI functions (inputs in, step,
+        outputs out on the run's buffers), None for one the kernel calls itself. An exception
+        it raises stops the kernel (FAILED) and is kept in :attr:`native_error`.
     profile : bool
-        Accumulate each component's seconds in :attr:`component_s`.
+        Accumulate each slot's seconds in :attr:`component_s`.
     where : int64 array or None
-        Written before each communication step: ``where[1]`` the component's index in
-        ``components``, ``where[2]`` the base step (read by a supervisor if the process dies).
+        Written before each communication step: ``where[1]`` the slot's index, ``where[2]``
+        the base step (read by a supervisor if the process dies).
     """
 
-    def __init__(self, library, components, in_vr, out_vr, in_slices, out_slices, period_steps, period_s,
-                 gathers, links, buffers, grid, total_steps, jacobi, single_rate, record_every,
-                 out_cols, out_idx, in_cols, in_idx, table, natives=None, profile=False, where=None):
-        natives = list(natives) if natives is not None else [None] * len(components)
+    def __init__(self, library, plan, buffers, table, natives, profile=False, where=None):
         if any(natives):
-            library = holding_gil(library)
+            library = holding_gil()
         self._run = library.cosim_kernel_run
         #: The exception a native component's step raised, if the kernel stopped on one.
         self.native_error: BaseException | None = None
-        keep = []  # every array the struct points into must outlive the run
+        self._pins = pins = _Pins()  # every array the struct points into must outlive the run
+        s = self._system = _System()
+        self._components(s, plan, natives, pins)
+        s.profile = int(bool(profile))
+        #: Seconds inside each slot's communication steps (when profiling).
+        self.component_s = np.zeros(max(1, len(plan.slots)))
+        s.component_s = pins.floats(self.component_s)
+        self._gathers(s, plan, pins)
+        self._links(s, plan, buffers, pins)
+        s.n_out = plan.n_out
+        for name in ("inputs", "published", "scratch", "pending"):
+            array = getattr(buffers, name)
+            # a zero-length array may have no storage of its own: give C a valid pointer
+            setattr(s, name, pins.floats(array) if array.size else pins.floats(np.zeros(1)))
+        grid, record = plan.grid, plan.record
+        s.t0, s.h = grid.start_s, grid.step_s
+        s.t0_ns, s.h_ns = grid.nanoseconds or (0, 0)
+        s.total_steps, s.jacobi, s.single_rate = plan.total_steps, int(plan.jacobi), int(plan.single_rate)
+        s.record_every, s.n_cols = record.every, table.shape[1] - 1
+        s.n_out_cols, s.n_in_cols = len(record.out_cols), len(record.in_cols)
+        s.out_cols, s.out_idx = pins.ints(record.out_cols), pins.ints(record.out_idx)
+        s.in_cols, s.in_idx = pins.ints(record.in_cols), pins.ints(record.in_idx)
+        s.table = pins.floats(table)
+        s.rows_done = 0
+        if where is not None:
+            pins.keep.append(where)
+            s.where = _pointer(where, _I64P)
 
-        def ints(values):
-            array = _ints(values)
-            keep.append(array)
-            return _pointer(array, _I64P)
-
-        def pointers(values):
-            array = (ctypes.c_void_p * max(1, len(values)))(*values)
-            keep.append(array)
-            return ctypes.cast(array, _VOIDPP)
-
-        def floats(array):
-            if array.dtype != np.float64 or not array.flags.c_contiguous:
-                raise TypeError("kernel buffers must be contiguous float64 arrays")
-            keep.append(array)
-            return _pointer(array, _F64P)
-
-        def raw(component, name):
-            return ctypes.cast(component._raw[name], ctypes.c_void_p).value
+    def _components(self, s, plan, natives, pins) -> None:
+        """Per slot: FMI entry points (or the native callback), slices, periods, value references."""
+        slots = plan.slots
+        functions = [None if native else slot.component.fmi_functions() for slot, native in zip(slots, natives)]
 
         def native_step(index: int, t: float, period: float) -> int:
             try:
@@ -237,75 +257,52 @@ class KernelRun:
 
         self._native_step = NATIVE_STEP(native_step)
         callback = ctypes.cast(self._native_step, ctypes.c_void_p).value
-        fmus = [None if native else c for c, native in zip(components, natives)]
-        s = _System()
-        s.n_comp = len(components)
-        s.handle = pointers([c._component if c else None for c in fmus])
-        s.set_real = pointers([raw(c, "fmi2SetReal") if c else None for c in fmus])
-        s.get_real = pointers([raw(c, "fmi2GetReal") if c else None for c in fmus])
-        s.do_step = pointers([raw(c, "fmi2DoStep") if c else callback for c in fmus])
-        s.native = ints([1 if native else 0 for native in natives])
-        s.profile = int(bool(profile))
-        #: Seconds inside each component's communication steps (when profiling).
-        self.component_s = np.zeros(max(1, len(components)))
-        s.component_s = floats(self.component_s)
-        self._in_vr = np.ascontiguousarray(in_vr, dtype=np.uint32).reshape(-1)
-        self._out_vr = np.ascontiguousarray(out_vr, dtype=np.uint32).reshape(-1)
-        keep += [self._in_vr, self._out_vr]
-        s.in_vr = _pointer(self._in_vr, _U32P) if self._in_vr.size else ctypes.cast(None, _U32P)
-        s.out_vr = _pointer(self._out_vr, _U32P) if self._out_vr.size else ctypes.cast(None, _U32P)
-        s.in_start = ints([sl.start for sl in in_slices])
-        s.in_count = ints([sl.stop - sl.start for sl in in_slices])
-        s.out_start = ints([sl.start for sl in out_slices])
-        s.out_count = ints([sl.stop - sl.start for sl in out_slices])
-        s.period_steps = ints(period_steps)
-        period = np.ascontiguousarray(period_s, dtype=np.float64)
-        s.period_s = floats(period)
-        self.pending_step = np.full(len(components), -1, dtype=np.int64)
-        keep.append(self.pending_step)
+        s.n_comp = len(slots)
+        s.handle = pins.pointers([f.handle if f else None for f in functions])
+        s.set_real = pins.pointers([f.set_real if f else None for f in functions])
+        s.get_real = pins.pointers([f.get_real if f else None for f in functions])
+        s.do_step = pins.pointers([f.do_step if f else callback for f in functions])
+        s.native = pins.ints([1 if native else 0 for native in natives])
+        in_vr, out_vr = np.zeros(plan.n_in, np.uint32), np.zeros(plan.n_out, np.uint32)
+        for slot, f in zip(slots, functions):
+            if f is not None:
+                in_vr[slot.inputs], out_vr[slot.outputs] = f.value_references[slot.in_refs], f.value_references[slot.out_refs]
+        pins.keep += [in_vr, out_vr]
+        s.in_vr = _pointer(in_vr, _U32P) if in_vr.size else ctypes.cast(None, _U32P)
+        s.out_vr = _pointer(out_vr, _U32P) if out_vr.size else ctypes.cast(None, _U32P)
+        s.in_start = pins.ints([slot.inputs.start for slot in slots])
+        s.in_count = pins.ints([slot.inputs.stop - slot.inputs.start for slot in slots])
+        s.out_start = pins.ints([slot.outputs.start for slot in slots])
+        s.out_count = pins.ints([slot.outputs.stop - slot.outputs.start for slot in slots])
+        s.period_steps = pins.ints([slot.period_steps for slot in slots])
+        s.period_s = pins.floats(np.ascontiguousarray([slot.period_s for slot in slots], dtype=np.float64))
+        self.pending_step = np.full(len(slots), -1, dtype=np.int64)
+        pins.keep.append(self.pending_step)
         s.pending_step = _pointer(self.pending_step, _I64P)
 
-        gather_begin = np.cumsum([0] + [len(src) for src, _ in gathers])
-        s.n_gather = int(gather_begin[-1])
-        s.gather_src = ints(np.concatenate([src for src, _ in gathers] + [np.zeros(0, np.int64)]))
-        s.gather_dst = ints(np.concatenate([dst for _, dst in gathers] + [np.zeros(0, np.int64)]))
-        s.gather_begin = ints(gather_begin)
+    @staticmethod
+    def _gathers(s, plan, pins) -> None:
+        """Ideal links: slot c owns gather entries [gather_begin[c], gather_begin[c + 1])."""
+        s.n_gather = len(plan.gather_src)
+        s.gather_src, s.gather_dst = pins.ints(plan.gather_src), pins.ints(plan.gather_dst)
+        s.gather_begin = pins.ints(np.cumsum([0] + [len(slot.gather_src) for slot in plan.slots]))
 
-        flat = [link for per_component in links for link in per_component]
-        sizes = [len(src) for _, src, _, _ in flat]
-        delays = [delay for delay, _, _, _ in flat]
+    def _links(self, s, plan, buffers, pins) -> None:
+        """Latency-only links, flattened in the order of their receivers' slots."""
+        flat = plan.impaired
+        sizes, delays = [link.size for link in flat], [link.delay_steps for link in flat]
         s.n_link = len(flat)
-        s.link_size = ints(sizes)
-        s.link_delay = ints(delays)
-        s.link_index_begin = ints(np.cumsum([0] + sizes)[:-1])
-        s.link_ring_begin = ints(np.cumsum([0] + [(d + 1) * n for d, n in zip(delays, sizes)])[:-1])
-        s.link_begin = ints(np.cumsum([0] + [len(per_component) for per_component in links]))
-        s.link_src = ints(np.concatenate([src for _, src, _, _ in flat] + [np.zeros(0, np.int64)]))
-        s.link_dst = ints(np.concatenate([dst for _, _, dst, _ in flat] + [np.zeros(0, np.int64)]))
-        initial = np.ascontiguousarray(np.concatenate([np.asarray(v, float) for *_, v in flat] + [np.zeros(1)]))
-        s.link_initial = floats(initial)
+        s.link_size, s.link_delay = pins.ints(sizes), pins.ints(delays)
+        s.link_index_begin = pins.ints(np.cumsum([0] + sizes)[:-1])
+        s.link_ring_begin = pins.ints(np.cumsum([0] + [(d + 1) * n for d, n in zip(delays, sizes)])[:-1])
+        s.link_begin = pins.ints(np.cumsum([0] + [len(slot.links) for slot in plan.slots]))
+        s.link_src = pins.ints(np.concatenate([link.src for link in flat] + [np.zeros(0, np.int64)]))
+        s.link_dst = pins.ints(np.concatenate([link.dst for link in flat] + [np.zeros(0, np.int64)]))
+        # what each receiver holds before the first sample arrives: the sender's initial output
+        initial = np.concatenate([buffers.published[link.src] for link in flat] + [np.zeros(1)])
+        s.link_initial = pins.floats(np.ascontiguousarray(initial))
         self._ring = np.zeros(max(1, sum((d + 1) * n for d, n in zip(delays, sizes))))
-        s.link_ring = floats(self._ring)
-
-        s.n_out = len(buffers["scratch"])
-        for name in ("inputs", "published", "scratch", "pending"):
-            array = buffers[name]
-            # a zero-length array may have no storage of its own: give C a valid pointer
-            setattr(s, name, floats(array) if array.size else floats(np.zeros(1)))
-        s.t0, s.h = grid.start_s, grid.step_s
-        s.t0_ns, s.h_ns = grid.nanoseconds or (0, 0)
-        s.total_steps, s.jacobi, s.single_rate = int(total_steps), int(jacobi), int(single_rate)
-        s.record_every, s.n_cols = int(record_every), table.shape[1] - 1
-        s.n_out_cols, s.n_in_cols = len(out_cols), len(in_cols)
-        s.out_cols, s.out_idx = ints(out_cols), ints(out_idx)
-        s.in_cols, s.in_idx = ints(in_cols), ints(in_idx)
-        s.table = floats(table)
-        s.rows_done = 0
-        if where is not None:
-            keep.append(where)
-            s.where = _pointer(where, _I64P)
-        self._keep = keep
-        self._system = s
+        s.link_ring = pins.floats(self._ring)
 
     @property
     def rows_done(self) -> int:
@@ -321,3 +318,80 @@ class KernelRun:
     def run(self, n_begin: int, n_end: int, resume_component: int = -1) -> int:
         """Run base steps ``n_begin`` to ``n_end`` inclusive; returns DONE, FAILED or SUSPECT."""
         return self._run(ctypes.byref(self._system), n_begin, n_end, resume_component)
+
+
+def eligible(plan) -> bool:
+    """Whether the kernel runs ``plan`` exactly: every link that is not a gather only delays."""
+    return bool(plan.slots) and all(link.latency_only for link in plan.impaired)
+
+
+class KernelStepper:
+    """Runs a plan in the compiled loop, in chunks between the observers' reports.
+
+    The recorder's table is filled by the kernel itself; other observers are called at the
+    end of each chunk (every :attr:`~cosim.observers.Observer.every` steps), profiled with the
+    kernel's own timing, and given its position marker. The kernel stops early on a failed FMI
+    call (worded here as the component words it in the Python loop) and on outputs that need
+    the exact finiteness check (run here; the kernel resumes where it stopped when they pass).
+    """
+
+    def __init__(self, library, plan, buffers, recording, observers):
+        self.plan, self.recording = plan, recording
+        self.observers = [o for o in observers if o is not recording]
+        natives = [None if slot.component.fmi_functions() is not None else buffers.native_step(slot)
+                   for slot in plan.slots]
+        where = next((o.where for o in self.observers if o.where is not None), None)
+        self.profiles = [o for o in self.observers if o.profiles]
+        self.reporting = [o for o in self.observers if o.every is not None]
+        self.every = min((o.every for o in self.reporting), default=None)
+        self.buffers = buffers
+        self.kernel = KernelRun(library, plan, buffers, recording.recorder.table, natives,
+                                profile=bool(self.profiles), where=where)
+
+    def run(self) -> None:
+        """Every base step from 0 to the end; raises :class:`cosim.errors.RunError`."""
+        plan, every, total = self.plan, self.every, self.plan.total_steps
+        begin = 0
+        try:
+            while begin <= total:
+                end = total if every is None else min(total, (begin // every + 1) * every)
+                if every is not None and begin % every == 0:
+                    end = begin
+                self._chunk(begin, end)
+                self.recording.recorder.count = self.kernel.rows_done
+                for observer in self.reporting:
+                    observer.step_complete(end, plan.grid.time(end))
+                begin = end + 1
+        finally:
+            self.recording.recorder.count = self.kernel.rows_done
+        seconds = {slot.name: float(self.kernel.component_s[slot.index]) for slot in plan.slots}
+        for observer in self.profiles:
+            observer.profiled(seconds)
+
+    def _chunk(self, first: int, end: int) -> None:
+        from ..component import ComponentError
+        from ..errors import RunError
+        from ..stepping import check_finite, find_non_finite
+
+        kernel, plan, resume = self.kernel, self.plan, -1
+        while first <= end:
+            code = kernel.run(first, end, resume)
+            if code == DONE:
+                return
+            step, index, call, status = kernel.stop
+            t = plan.grid.time(step)
+            slot = plan.slots[index] if index >= 0 else None
+            if code == FAILED:
+                error, kernel.native_error = kernel.native_error, None
+                if isinstance(error, ComponentError):
+                    raise RunError(str(error)) from None
+                if error is not None:
+                    raise error
+                raise RunError(slot.component.fmi_functions().failure(call, status, t)) from None
+            if plan.jacobi:
+                if not math.isfinite(self.buffers.scratch.sum()):
+                    find_non_finite(plan, self.buffers.scratch, t)
+                first, resume = step + 1, -1
+            else:
+                check_finite(slot, self.buffers.scratch, t + slot.period_s)
+                first, resume = step, index

@@ -24,31 +24,31 @@ import numpy as np
 import pandas as pd
 
 # the demo FMUs' defaults: what a scenario leaves unset is what the FMU was built with
-from ..fmus.library import _DEMO_CONTROLLER_OPTIONS, _DEMO_PLANT_OPTIONS
+from ..fmus.library import DEMO_CONTROLLER_OPTIONS, DEMO_PLANT_OPTIONS
+from ..plan import link_steps
 
 
 def _loop_parameters(scenario: dict) -> dict:
     """Plant, gains and timing of the demo servo loop of a resolved scenario."""
     components = scenario["components"]
     plant, ctrl = components["plant"], components["controller"]
-    plant_options = {**_DEMO_PLANT_OPTIONS, **plant.get("options", {})}
-    ctrl_options = {**_DEMO_CONTROLLER_OPTIONS, **ctrl.get("options", {})}
+    plant_options = {**DEMO_PLANT_OPTIONS, **plant.get("options", {})}
+    ctrl_options = {**DEMO_CONTROLLER_OPTIONS, **ctrl.get("options", {})}
     parameters = ctrl.get("parameters", {})
     step = scenario["step_s"]
-    feedback = command = 0.0
-    for link in scenario.get("links", {}).values():
-        source, target = str(link["from"]), str(link["to"])
-        if source.startswith("plant.") and target.startswith("controller."):
-            feedback = link.get("latency_s", 0.0)
-        elif source.startswith("controller.") and target.startswith("plant."):
-            command = link.get("latency_s", 0.0)
+    feedback = command = 0
+    for link in link_steps(scenario):  # the delays in steps the run has
+        if (link.source, link.target) == ("plant", "controller"):
+            feedback = link.delay_steps
+        elif (link.source, link.target) == ("controller", "plant"):
+            command = link.delay_steps
     return {
         "mass_kg": plant_options["mass_kg"], "stiffness": plant_options["stiffness_n_per_m"],
         "damping": plant_options["damping_n_s_per_m"],
         "kp": parameters.get("kp", ctrl_options["kp_n_per_m"]), "ki": parameters.get("ki", ctrl_options["ki_n_per_m_s"]),
         "kd": parameters.get("kd", ctrl_options["kd_n_s_per_m"]),
         "step_s": step, "period_s": ctrl.get("period_s") or step,
-        "feedback_steps": int(round(feedback / step)), "command_steps": int(round(command / step)),
+        "feedback_steps": feedback, "command_steps": command,
     }
 
 
