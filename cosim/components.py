@@ -356,11 +356,11 @@ def _source_fingerprint(module_name: str) -> str:
     import scipy
 
     from . import fmus
-    from .fmus.builder import _compiler_version
+    from .buildcache import compiler_version
 
     roots = {Path(fmus.__file__).parent} | _package_roots(module_name)
     digest = hashlib.sha256(" ".join((casadi.__version__, np.__version__, scipy.__version__,
-                                      _compiler_version())).encode())
+                                      compiler_version())).encode())
     return sources_sha256(roots, digest)
 
 

@@ -28,9 +28,7 @@ must be > 0``) and ``fmi2ExitInitializationMode`` returns an error. The outputs
 from __future__ import annotations
 
 import hashlib
-import os
 import subprocess
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 
@@ -119,39 +117,31 @@ def hot_daqp_source() -> str:
     return header + HOT_DAQP_SOURCE.read_text()
 
 
-def _library_dir() -> Path:
-    configured = os.environ.get("STS_COSIM_LIB_DIR")
-    return Path(configured).expanduser() if configured else Path.home() / ".cache" / "sts-cosim" / "lib"
-
-
 @lru_cache(maxsize=1)
 def hot_daqp_library() -> Path:
-    """The external compiled to a shared library for CasADi in Python (cached by a hash).
+    """The external compiled to a shared library for CasADi in Python (in the build cache, by a hash).
 
     Same compiler and floating-point flags as the FMU build, and the same ``libdaqpstat.a``,
     so that Python evaluates bit for bit what the FMU computes; daqp's symbols stay local.
     """
-    from cosim.fmus.builder import COMPILE_FLAGS, COMPILER, _compiler_version, casadi_dir
+    from cosim.buildcache import build_once, cache_dir, compiler_version
+    from cosim.fmus.builder import COMPILE_FLAGS, COMPILER, casadi_dir
 
     source = hot_daqp_source()
     archive = casadi_dir() / "libdaqpstat.a"
     flags = [f for f in COMPILE_FLAGS if not f.startswith("-fvisibility")]
     command = [COMPILER, *flags, f"-I{casadi_dir() / 'include'}", "daqp_hot.c", str(archive),
                "-Wl,--exclude-libs,ALL", "-Wl,-z,defs", "-lm", "-lpthread"]
-    digest = hashlib.sha256("\0".join([source, " ".join(command), _compiler_version()]).encode()
+    digest = hashlib.sha256("\0".join([source, " ".join(command), compiler_version()]).encode()
                             + hashlib.sha256(archive.read_bytes()).digest()).hexdigest()[:16]
-    out_dir = _library_dir()
-    target = out_dir / f"lib{HOT_DAQP_NAME}-{digest}.so"
-    if target.is_file():
-        return target
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".daqp-hot-") as tmp:
-        (Path(tmp) / "daqp_hot.c").write_text(source)
-        result = subprocess.run([*command, "-o", "lib.so"], cwd=tmp, capture_output=True, text=True)
+
+    def build(output: Path, work: Path) -> None:
+        (work / "daqp_hot.c").write_text(source)
+        result = subprocess.run([*command, "-o", str(output)], cwd=work, capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"compiling {HOT_DAQP_SOURCE.name} failed:\n{result.stderr.strip()}")
-        os.replace(Path(tmp) / "lib.so", target)
-    return target
+
+    return build_once(cache_dir("lib") / f"lib{HOT_DAQP_NAME}-{digest}.so", build)
 
 
 def hot_daqp() -> ca.Function:

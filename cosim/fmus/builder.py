@@ -19,22 +19,20 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import uuid
 import zipfile
-from functools import lru_cache
 from pathlib import Path
 
 import casadi
 
-from ..filelock import locked
+from ..buildcache import build_once, cache_dir, compiler, compiler_version, digest
 from .codegen import CASADI_SOURCE_NAME, generate_casadi_sources, model_header
 from .layout import make_layout
 from .model_description import model_description_xml
 from .spec import FmuSpec
 
 WRAPPER_TEMPLATE = Path(__file__).with_name("fmi2_wrapper.c")
-COMPILER = os.environ.get("STS_COSIM_CC", "gcc")
+COMPILER = compiler()
 # -ffp-contract=off: no fused multiply-add, so the FMU computes bit-for-bit what CasADi's
 # own evaluation (and NumPy) compute, on every x86-64/arm64 host.
 COMPILE_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=gnu11",
@@ -66,11 +64,8 @@ _compilations = 0
 
 
 def default_fmu_dir() -> Path:
-    """Directory for built FMUs: ``$STS_COSIM_FMU_DIR`` or ``~/.cache/sts-cosim/fmus``."""
-    configured = os.environ.get("STS_COSIM_FMU_DIR")
-    if configured:
-        return Path(configured).expanduser()
-    return Path.home() / ".cache" / "sts-cosim" / "fmus"
+    """Directory for built FMUs: the build cache's ``fmus`` folder (:func:`cosim.buildcache.cache_dir`)."""
+    return cache_dir("fmus")
 
 
 def compilation_count() -> int:
@@ -97,15 +92,6 @@ def _static_library_paths(spec: FmuSpec) -> list[Path]:
     return paths
 
 
-@lru_cache(maxsize=1)
-def _compiler_version() -> str:
-    try:
-        result = subprocess.run([COMPILER, "--version"], capture_output=True, text=True, check=True)
-    except (OSError, subprocess.CalledProcessError) as error:
-        raise RuntimeError(f"C compiler {COMPILER!r} is not usable: {error}") from error
-    return result.stdout.splitlines()[0] if result.stdout else COMPILER
-
-
 def _fmpy_include_dir() -> Path:
     import fmpy
 
@@ -113,13 +99,6 @@ def _fmpy_include_dir() -> Path:
     if not (path / "fmi2Functions.h").is_file():
         raise RuntimeError(f"FMI 2.0 headers not found in {path}")
     return path
-
-
-def _digest(parts: list[tuple[str, bytes]]) -> str:
-    h = hashlib.sha256()
-    for label, content in parts:
-        h.update(label.encode() + b"\0" + len(content).to_bytes(8, "little") + content)
-    return h.hexdigest()
 
 
 def _point_latest(out_dir: Path, model_name: str, target: Path) -> None:
@@ -244,7 +223,7 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         ("fmi2_wrapper.c", wrapper),
         ("modelDescription.xml", model_description_xml(spec, layout, _GUID_PLACEHOLDER)),
         ("fmu_model.h", model_header(spec, layout, sources, _GUID_PLACEHOLDER).encode()),
-        ("compiler", _compiler_version().encode()),
+        ("compiler", compiler_version().encode()),
         ("flags", " ".join(COMPILE_FLAGS + (_pool_size_flag(sources.eval_slots),) + LINK_FLAGS
                            + SYSTEM_LIBRARIES).encode()),
         ("exports", EXPORTS_MAP.encode()),
@@ -253,35 +232,28 @@ def build_fmu(spec: FmuSpec, out_dir: Path | str) -> Path:
         parts.append((header.name, header.read_bytes()))
     for path in library_paths:
         parts.append((path.name, hashlib.sha256(path.read_bytes()).digest()))
-    digest = _digest(parts)
-    guid = "{" + str(uuid.UUID(hex=digest[:32])) + "}"
-    target = out_dir / f"{spec.model_name}-{digest[:16]}.fmu"
-    if target.is_file():
-        _point_latest(out_dir, spec.model_name, target)
-        return target
-    with locked(out_dir, target.name):  # other processes building the same FMU wait, then reuse it
-        if not target.is_file():
-            _build(spec, layout, sources, library_paths, extra_names, wrapper, guid, out_dir, target)
+    key = digest(parts)
+    guid = "{" + str(uuid.UUID(hex=key[:32])) + "}"
+    target = out_dir / f"{spec.model_name}-{key[:16]}.fmu"
+    # other processes building the same FMU wait, then reuse it
+    build_once(target, lambda output, work: _build(spec, layout, sources, library_paths, extra_names, wrapper, guid,
+                                                    work, output))
     _point_latest(out_dir, spec.model_name, target)
     return target
 
 
-def _build(spec, layout, sources, library_paths, extra_names, wrapper, guid, out_dir: Path, target: Path) -> None:
-    """Compile and zip ``spec`` into ``target`` (renamed into place complete)."""
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.model_name}-build-") as tmp:
-        build_dir = Path(tmp)
-        for name, text in sources.files.items():
-            (build_dir / name).write_text(text)
-        (build_dir / "fmu_model.h").write_text(model_header(spec, layout, sources, guid))
-        (build_dir / "fmi2_wrapper.c").write_bytes(wrapper)
-        (build_dir / "exports.map").write_text(EXPORTS_MAP)
-        for name, text in spec.c_sources:
-            (build_dir / name).write_text(text)
-        binary = build_dir / f"{spec.model_name}.so"
-        _compile(build_dir, library_paths, binary, sources.eval_slots, tuple(extra_names))
-        archive = build_dir / "model.fmu"
-        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as fmu:
-            _add_to_zip(fmu, "modelDescription.xml", model_description_xml(spec, layout, guid))
-            _add_to_zip(fmu, f"binaries/linux64/{spec.model_name}.so", binary.read_bytes(),
-                        executable=True)
-        os.replace(archive, target)
+def _build(spec, layout, sources, library_paths, extra_names, wrapper, guid, build_dir: Path, output: Path) -> None:
+    """Compile ``spec`` in ``build_dir`` and zip it into ``output``."""
+    for name, text in sources.files.items():
+        (build_dir / name).write_text(text)
+    (build_dir / "fmu_model.h").write_text(model_header(spec, layout, sources, guid))
+    (build_dir / "fmi2_wrapper.c").write_bytes(wrapper)
+    (build_dir / "exports.map").write_text(EXPORTS_MAP)
+    for name, text in spec.c_sources:
+        (build_dir / name).write_text(text)
+    binary = build_dir / f"{spec.model_name}.so"
+    _compile(build_dir, library_paths, binary, sources.eval_slots, tuple(extra_names))
+    with zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as fmu:
+        _add_to_zip(fmu, "modelDescription.xml", model_description_xml(spec, layout, guid))
+        _add_to_zip(fmu, f"binaries/linux64/{spec.model_name}.so", binary.read_bytes(),
+                    executable=True)

@@ -9,8 +9,8 @@ one ctypes callback per communication step, which does what the Python loop does
 :func:`cosim.master.Master.run`); both paths give bit-identical frames and error messages.
 
 The C file is compiled at first use with the system's C compiler (``$STS_COSIM_CC``, default
-``gcc``) into the FMU cache directory, named by a hash of its source and flags, and loaded
-with ctypes. If no compiler is available the master keeps its Python loop.
+``gcc``) into the build cache (:mod:`cosim.buildcache`, folder ``lib``), named by a hash of its
+source and flags, and loaded with ctypes. If no compiler is available the master keeps its Python loop.
 """
 
 from __future__ import annotations
@@ -18,9 +18,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import math
-import os
 import subprocess
-import tempfile
 import threading
 import warnings
 from pathlib import Path
@@ -82,29 +80,20 @@ _unavailable = False
 
 
 def library_path() -> Path:
-    """Where the compiled kernel for the current source and flags is cached."""
-    from cosim.fmus import default_fmu_dir
+    """Where the compiled kernel for the current source, compiler and flags is cached."""
+    from cosim.buildcache import cache_dir, compiler
 
-    compiler = os.environ.get("STS_COSIM_CC", "gcc")
-    digest = hashlib.sha256(SOURCE.read_bytes() + repr((compiler, FLAGS)).encode()).hexdigest()[:16]
-    return default_fmu_dir() / f"cosim-kernel-{digest}.so"
+    digest = hashlib.sha256(SOURCE.read_bytes() + repr((compiler(), FLAGS)).encode()).hexdigest()[:16]
+    return cache_dir("lib") / f"cosim-kernel-{digest}.so"
 
 
-def _compile(target: Path) -> None:
-    """Compile ``kernel.c`` to ``target``, atomically (concurrent processes may race)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    compiler = os.environ.get("STS_COSIM_CC", "gcc")
-    handle, temporary = tempfile.mkstemp(prefix=".cosim-kernel-", suffix=".so", dir=target.parent)
-    os.close(handle)
-    try:
-        result = subprocess.run([compiler, *FLAGS, "-o", temporary, str(SOURCE), "-lm"],
-                                capture_output=True, text=True)
-        if result.returncode != 0:
-            raise RuntimeError(result.stderr.strip() or f"{compiler} failed")
-        os.replace(temporary, target)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
+def _compile(output: Path, work: Path) -> None:  # noqa: ARG001 - one file, no work folder needed
+    """Compile ``kernel.c`` to ``output``."""
+    from cosim.buildcache import compiler
+
+    result = subprocess.run([compiler(), *FLAGS, "-o", str(output), str(SOURCE), "-lm"], capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(result.stderr.strip() or f"{compiler()} failed")
 
 
 def load() -> ctypes.CDLL | None:
@@ -114,13 +103,9 @@ def load() -> ctypes.CDLL | None:
         if _library is not None or _unavailable:
             return _library
         try:
-            path = library_path()
-            if not path.exists():
-                from cosim.filelock import locked
+            from cosim.buildcache import build_once
 
-                with locked(path.parent, path.name):  # processes sharing the cache compile it once
-                    if not path.exists():
-                        _compile(path)
+            path = build_once(library_path(), _compile)  # processes sharing the cache compile it once
             library = ctypes.CDLL(str(path))
         except (OSError, RuntimeError) as exc:
             _unavailable = True

@@ -48,8 +48,10 @@ def test_processes_sharing_an_empty_cache_build_once_and_all_run(tmp_path):
     assert len({o["plant"] for o in outputs}) == 1
     # the plant and the controller: built once in all, not once per process
     assert sum(o["compilations"] for o in outputs) == 2
-    assert len(list(cache.glob("demo_plant-*.fmu"))) == 1 and len(list(cache.glob("cosim-kernel-*.so"))) == 1
-    leftovers = [p.name for p in cache.iterdir() if p.name.startswith(".") and p.name != ".locks"]
+    libraries = tmp_path / "lib"
+    assert len(list(cache.glob("demo_plant-*.fmu"))) == 1 and len(list(libraries.glob("cosim-kernel-*.so"))) == 1
+    leftovers = [p.name for folder in (cache, libraries) for p in folder.iterdir()
+                 if p.name.startswith(".") and p.name != ".locks"]
     assert leftovers == [], leftovers
 
 

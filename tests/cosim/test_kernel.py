@@ -190,11 +190,11 @@ def test_the_switch_keeps_the_python_loop_and_profiling_works_in_both(integrator
             assert all(v == 0 for v in times.values())
 
 
-def test_the_library_is_cached_in_the_fmu_dir_by_a_hash_of_its_source():
-    from cosim.fmus import default_fmu_dir
+def test_the_library_is_cached_in_the_build_cache_by_a_hash_of_its_source():
+    from cosim.buildcache import cache_dir
 
     path = compiled.library_path()
-    assert path.parent == default_fmu_dir() and path.name.startswith("cosim-kernel-") and path.exists()
+    assert path.parent == cache_dir("lib") and path.name.startswith("cosim-kernel-") and path.exists()
 
 
 class Raising(NanSource):
