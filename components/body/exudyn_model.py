@@ -680,10 +680,6 @@ class ExudynBody:
     def has_seat(self) -> bool:
         return "seat" in self._contact_objects
 
-    @property
-    def contact_names(self) -> tuple[str, ...]:
-        return tuple(self._contact_objects)
-
     def stops_of(self, name: str) -> tuple[str, ...]:
         """Names of the hard stops behind contact ``name``."""
         return tuple(c.name for c in self._contacts if c.stop_of == name)

@@ -182,16 +182,6 @@ class PlanarChain:
         """The CoM of moving body ``body`` as a :class:`BodyPoint`."""
         return BodyPoint(body, self.coms[body])
 
-    def angle_jacobian(self, body: int) -> np.ndarray:
-        """``(n,)`` map from ``dz`` to the absolute angular velocity of ``body``."""
-        row = np.zeros(self.n)
-        if self.floating_foot:
-            row[2] = 1.0
-            row[3:3 + body] = 1.0
-        else:
-            row[:body + 1] = 1.0
-        return row
-
     def generalized_gravity(self, z) -> np.ndarray:
         """``(n,)`` generalised gravity forces (right-hand side of the equations of motion), N m or N."""
         return sum(m * self.point_jacobian(self.com_point(i), z).T @ self.gravity for i, m in enumerate(self.masses))

@@ -102,10 +102,6 @@ class Store:
 
     # -- runs ---------------------------------------------------------------------------------
 
-    def done_keys(self) -> set[str]:
-        """Keys of the runs committed so far (complete or failed)."""
-        return {row[0] for row in self._db.execute("SELECT key FROM runs")}
-
     def commit(self, outcome: RunOutcome) -> Path:
         """Write the run's files and its row, atomically; returns its folder."""
         final = self.runs_dir / outcome.key

@@ -147,6 +147,12 @@ def test_the_ideal_actuator_applies_the_request_and_reports_it_against_the_envel
     assert values[column("torque_margin_knee")] < -1.0 and values[column("activation_knee")] < -2.0
 
 
+def absolute_rate(chain, body: int, dz: np.ndarray) -> float:
+    """Absolute angular velocity of ``body``: the sum of the relative rates from the ground up
+    (a floating foot's pitch is coordinate 2, the joints follow)."""
+    return float(dz[2] + dz[3:3 + body].sum()) if chain.floating_foot else float(dz[:body + 1].sum())
+
+
 def test_actuator_work_is_the_change_of_mechanical_energy_plus_contact_dissipation():
     """A rise on contact feet with the generators under the PD baseline (fed the shank angle).
 
@@ -180,7 +186,7 @@ def test_actuator_work_is_the_change_of_mechanical_energy_plus_contact_dissipati
         for c in contacts:
             force, point = exudyn_body.contact_force(c.name)
             centre, centre_velocity, _ = chain.point(c.centre, z, dz)
-            omega = chain.angle_jacobian(c.centre.body) @ dz
+            omega = absolute_rate(chain, c.centre.body, dz)
             r = np.asarray(point) - np.asarray(centre)[:2]
             velocity = np.asarray(centre_velocity)[:2] + omega * np.array([-r[1], r[0]])
             total += force @ velocity
