@@ -28,7 +28,8 @@ def _overrides(pairs: list[str] | None) -> dict:
     return result
 
 
-def _console(quiet: bool):
+def console_for(quiet: bool):
+    """The console every verb prints through (also for verbs registered in ``cosim.commands``)."""
     from rich.console import Console
 
     # a terminal sets its own width; piped output (logs, CI) gets room for the summary tables
@@ -42,7 +43,7 @@ def cmd_run(args) -> int:
     from .scenario import load_scenario
     from .supervise import run_supervised
 
-    console = _console(args.quiet)
+    console = console_for(args.quiet)
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
     name = scenario.name or Path(args.scenario).stem
     out = Path(args.out) if args.out else Path("results") / name
@@ -109,7 +110,7 @@ def cmd_info(args) -> int:
     from .scenario import load_scenario
     from .system import assemble
 
-    console = _console(False)
+    console = console_for(False)
     scenario, base_dir = load_scenario(args.scenario, _overrides(args.set))
     system = assemble(scenario, base_dir, args.scenario)
     try:
@@ -155,7 +156,7 @@ def cmd_info(args) -> int:
 def cmd_validate(args) -> int:
     from .validate import validate_fmu_supervised
 
-    console = _console(args.quiet)
+    console = console_for(args.quiet)
     problems = validate_fmu_supervised(Path(args.fmu), args.timeout)
     for problem in problems:
         print(f"{args.fmu}: {problem}", file=sys.stderr)
@@ -168,7 +169,7 @@ def cmd_validate(args) -> int:
 def cmd_build(args) -> int:
     from .components import available, builtin_fmu
 
-    console = _console(args.quiet)
+    console = console_for(args.quiet)
     names = args.names or available("cosim.fmus")
     unknown = sorted(set(names) - set(available("cosim.fmus")))
     if unknown:
@@ -198,77 +199,7 @@ def cmd_export(args) -> int:
         write_result_folder(out, lambda folder: export_osp(system, folder), kind="export")
     finally:
         system.close()
-    _console(args.quiet).print(f"written: {out / 'OspSystemStructure.xml'}")
-    return 0
-
-
-def cmd_analyze(args) -> int:
-    from components.body.analysis import AnalysisOptions, analyze_recording
-    from components.body.analysis.output import write_analysis
-
-    from .outdir import check_out, write_result_folder
-
-    console = _console(args.quiet)
-    anterior = None
-    if args.anterior:
-        try:
-            anterior = tuple(float(v) for v in args.anterior.split(","))
-        except ValueError:
-            anterior = ()
-        if len(anterior) != 3:
-            raise ScenarioError("--anterior", args.anterior, "expected three numbers X,Y,Z (e.g. 1,0,0)")
-    if args.max_gap_frames < 0:
-        raise ScenarioError("--max-gap-frames", str(args.max_gap_frames), "expected a number of frames >= 0")
-    options = AnalysisOptions(cutoff_hz=args.cutoff_hz, max_gap_frames=args.max_gap_frames, lengths=args.lengths,
-                              table=args.table, vertical_axis=args.vertical_axis, anterior=anterior)
-    if args.model != "3r":  # checked before anything is computed or written
-        from components.fullbody.markermap import load_full_body_map
-
-        full_body_map = None if args.full_body_map is None else load_full_body_map(args.full_body_map)
-    out = check_out(args.out or Path("results") / f"analysis-{Path(args.markers).stem}")
-    try:
-        analysis = analyze_recording(args.markers, args.mass, args.height, args.forces, args.marker_map, options)
-    except ValueError as exc:  # body parameters out of range (mass, height)
-        raise ScenarioError(args.markers, "subject", str(exc)) from None
-    full = None
-    if args.model != "3r":  # the paper's 36-DOF reconstruction beside the 3-R one (Fig. 4, 5)
-        from components.fullbody.analysis import analyze_full_body
-        from components.fullbody.output import write_full_body
-
-        full = analyze_full_body(analysis, full_body_map, args.height)
-    written: dict = {}
-    compared: list[str] = []
-
-    def fill(folder: Path) -> None:
-        written.update(write_analysis(analysis, folder, args.format))
-        if full is not None:
-            written.update(write_full_body(analysis, full, folder, args.format))
-        if args.compare:
-            from components.body.analysis.compare import write_comparison
-
-            files, lines = write_comparison(analysis, args.compare, folder, None if args.rise is None else args.rise - 1)
-            written.update(files)
-            compared.extend(lines)
-
-    write_result_folder(out, fill, kind="analysis")
-    rec = analysis.reconstruction
-    if full is not None:
-        console.print(f"full body ({full.model.params.n_dof - 6} + 6 DOF): marker residual "
-                      f"{1e3 * full.reconstruction.overall_rms_m:.1f} mm RMS")
-    console.print(f"{args.markers}: {analysis.markers.n_frames} frames, map '{analysis.marker_map.name}', "
-                  f"landmark residual {1e3 * rec.residual_rms_m.mean():.1f} mm RMS (max {1e3 * rec.residual_max_m.max():.1f} mm)")
-    for k, rise in enumerate(analysis.rises, start=1):
-        if rise.complete:
-            console.print(f"  rise {k}: onset {rise.onset_s:.2f} s, seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}), "
-                          f"standing {rise.standing_s:.2f} s, duration {rise.duration_s:.2f} s")
-        else:
-            console.print(f"  rise {k}: seat-off {rise.seat_off_s:.2f} s ({rise.seat_off_source}); cut by the recording's "
-                          "edge: no onset, standing or duration, left out of the statistics")
-    for line in compared:
-        console.print(f"  compared: {line}")
-    console.print(f"results: {out}")
-    for name in sorted(written):
-        console.print(f"  {written[name].name}")
+    console_for(args.quiet).print(f"written: {out / 'OspSystemStructure.xml'}")
     return 0
 
 
@@ -277,7 +208,7 @@ def cmd_sweep(args) -> int:
     from .sweep.maps import draw_maps
     from .sweep.progress import SweepProgress
 
-    console = _console(args.quiet)
+    console = console_for(args.quiet)
     executor = args.executor or ("dask" if args.scheduler else "local")
     with SweepProgress(Path(args.sweep).stem, quiet=args.quiet, console=console) as progress:
         report = run_sweep(args.sweep, args.out, executor=executor, workers=args.workers, scheduler=args.scheduler,
@@ -306,7 +237,7 @@ def cmd_plot(args) -> int:
 
     if not is_store(Path(args.folder)):
         raise ScenarioError(args.folder, "", "not a sweep folder (no sweep.sqlite)")
-    console = _console(args.quiet)
+    console = console_for(args.quiet)
     for figure in draw_maps(args.folder):
         console.print(f"{figure}")
     disagreements = Path(args.folder) / "maps" / "disagreements.json"
@@ -377,33 +308,6 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_build)
 
-    p = verbs.add_parser("analyze", help="reconstruct a recorded rise from markers: joints, wrench, momentum, ZMP")
-    p.add_argument("markers", help="marker file (.trc or .c3d)")
-    p.add_argument("--forces", help="force plate recording (.csv in the model frame, or .c3d)")
-    p.add_argument("--mass", type=float, required=True, metavar="KG", help="subject mass")
-    p.add_argument("--height", type=float, metavar="M", help="subject height (default: from the markers)")
-    p.add_argument("--marker-map", help="YAML marker map (default: a shipped map that fits the file)")
-    p.add_argument("--lengths", choices=("measured", "table"), default="measured",
-                   help="segment lengths from the markers or from the tables (needs --height)")
-    p.add_argument("--table", choices=("de_leva", "winter"), default="de_leva", help="anthropometric table")
-    p.add_argument("--vertical-axis", choices=("x", "y", "z"), help="lab up axis (default: from the file)")
-    p.add_argument("--cutoff-hz", type=float, default=5.0, help="low-pass cut-off (default 5 Hz)")
-    p.add_argument("--max-gap-frames", type=int, default=10, help="longest marker gap interpolated (default 10)")
-    p.add_argument("--anterior", metavar="X,Y,Z", help="lab direction the subject faces, e.g. 1,0,0 (write --anterior=-1,0,0 for a "
-                   "leading minus; default: from the data)")
-    p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="trajectory table format")
-    p.add_argument("--compare", action="append", metavar="TABLE",
-                   help="a run's results.parquet (or another trajectories table) to draw beside the recording, "
-                   "aligned at seat-off (repeatable)")
-    p.add_argument("--rise", type=int, metavar="K", help="recorded rise to compare (default: the first complete one)")
-    p.add_argument("--model", choices=("3r", "full-body", "both"), default="3r",
-                   help="3r: the planar 3-R model only (default); full-body or both: also the 36-DOF reconstruction, "
-                   "Fig. 4/5 with both models and their differences in summary.json")
-    p.add_argument("--full-body-map", metavar="MAP.yaml", help="full-body marker map (default: a shipped map that fits the file)")
-    p.add_argument("--out", help="result folder (default: results/analysis-<markers stem>)")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(handler=cmd_analyze)
-
     p = verbs.add_parser("sweep", help="run a robustness sweep (resumable) and draw its maps")
     p.add_argument("sweep", help="sweep YAML file")
     p.add_argument("--out", help="sweep folder (default: results/sweeps/<sweep name>)")
@@ -420,7 +324,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("folder", help="sweep folder")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler=cmd_plot)
+    _registered_commands(verbs)
     return top
+
+
+def _registered_commands(verbs) -> None:
+    """Verbs of other packages: entry points of group ``cosim.commands``, each ``register(verbs)``.
+
+    ``register`` adds its sub-parsers to ``verbs`` and sets their ``handler(args) -> int``.
+    """
+    from importlib.metadata import entry_points
+
+    for ep in sorted(entry_points(group="cosim.commands"), key=lambda ep: ep.name):
+        ep.load()(verbs)
 
 
 def main(argv: list[str] | None = None) -> int:

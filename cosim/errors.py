@@ -9,8 +9,8 @@ class CosimError(Exception):
     exit_code = 1
 
 
-class ScenarioError(CosimError):
-    """A scenario (or sweep) file is not valid: ``file: key.path: what is wrong (allowed)``."""
+class InputError(CosimError):
+    """A file (or option) given by the user is not valid: ``file: key.path: what is wrong (allowed)``."""
 
     exit_code = 2
 
@@ -20,6 +20,14 @@ class ScenarioError(CosimError):
         self.message = message
         where = f"{source}: {key}: " if key else f"{source}: "
         super().__init__(where + message)
+
+
+class ScenarioError(InputError):
+    """A scenario (or sweep) file, or a command-line option, is not valid."""
+
+
+class RecordingError(InputError):
+    """A recording the analysis reads (markers, forces, a results table, a marker map) cannot be used."""
 
 
 class RunError(CosimError):

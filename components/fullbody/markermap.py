@@ -25,7 +25,7 @@ from pathlib import Path
 
 import yaml
 
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 from .parameters import SCALE_GROUPS
 
@@ -97,7 +97,7 @@ def choose_full_body_map(names, source: str, marker_map: "str | Path | FullBodyM
         if not lacking(candidate):
             return candidate
     closest = min(candidates, key=lambda c: len(lacking(c)))
-    raise ScenarioError(source, "markers", f"no shipped full-body marker map fits (closest '{closest.name}' lacks "
+    raise RecordingError(source, "markers", f"no shipped full-body marker map fits (closest '{closest.name}' lacks "
                         f"{', '.join(lacking(closest))}); give one with --full-body-map")
 
 
@@ -108,39 +108,39 @@ def load_full_body_map(path: str | Path | None = None) -> FullBodyMarkerMap:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read the marker map ({exc.strerror})") from None
+        raise RecordingError(source, "", f"cannot read the marker map ({exc.strerror})") from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(source, "", f"not valid YAML ({str(exc).splitlines()[0]})") from None
+        raise RecordingError(source, "", f"not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict) or not isinstance(data.get("markers"), dict) or not data["markers"]:
-        raise ScenarioError(source, "markers", "expected a mapping 'markers: {NAME: {segment: ..., position: [x, y, z]}}'")
+        raise RecordingError(source, "markers", "expected a mapping 'markers: {NAME: {segment: ..., position: [x, y, z]}}'")
     mirror = data.get("mirror") or {}
     right, left = list(mirror.get("right", [])), list(mirror.get("left", []))
     if len(right) != len(left) or not all(isinstance(p, str) and p for p in right + left):
-        raise ScenarioError(source, "mirror", "expected 'right' and 'left' lists of name prefixes of equal length")
+        raise RecordingError(source, "mirror", "expected 'right' and 'left' lists of name prefixes of equal length")
     markers: list[MarkerSpec] = []
     for name, spec in data["markers"].items():
         key = f"markers.{name}"
         if not isinstance(spec, dict):
-            raise ScenarioError(source, key, "expected {segment: NAME, position: [x, y, z]}")
+            raise RecordingError(source, key, "expected {segment: NAME, position: [x, y, z]}")
         segment = spec.get("segment")
         if segment not in SIDED_SEGMENTS + CENTRAL_SEGMENTS:
-            raise ScenarioError(source, f"{key}.segment",
+            raise RecordingError(source, f"{key}.segment",
                                 f"unknown segment {segment!r} (known: {', '.join(CENTRAL_SEGMENTS + SIDED_SEGMENTS)})")
         position = spec.get("position")
         if (not isinstance(position, list) or len(position) != 3
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) < 2.0 for v in position)):
-            raise ScenarioError(source, f"{key}.position", "expected three numbers in metres, |x| < 2")
+            raise RecordingError(source, f"{key}.position", "expected three numbers in metres, |x| < 2")
         technical = spec.get("technical", False)
         if not isinstance(technical, bool):
-            raise ScenarioError(source, f"{key}.technical", "expected true or false")
+            raise RecordingError(source, f"{key}.technical", "expected true or false")
         centre = spec.get("joint_centre", False)
         if not isinstance(centre, bool) or (centre and technical):
-            raise ScenarioError(source, f"{key}.joint_centre", "expected true or false (and not on a technical marker)")
+            raise RecordingError(source, f"{key}.joint_centre", "expected true or false (and not on a technical marker)")
         twin = _mirror_name(str(name), right, left)
         x, y, z = (float(v) for v in position)
         if segment in SIDED_SEGMENTS:
             if twin is None:
-                raise ScenarioError(source, key, f"a marker on the {segment} needs a right-side prefix "
+                raise RecordingError(source, key, f"a marker on the {segment} needs a right-side prefix "
                                     f"({', '.join(right) or 'none declared under mirror.right'})")
             markers.append(MarkerSpec(str(name), f"{segment}_r", (x, y, z), technical, centre))
             markers.append(MarkerSpec(twin, f"{segment}_l", (x, y, -z), technical, centre))
@@ -151,20 +151,20 @@ def load_full_body_map(path: str | Path | None = None) -> FullBodyMarkerMap:
     names = [m.name for m in markers]
     duplicated = sorted({n for n in names if names.count(n) > 1})
     if duplicated:
-        raise ScenarioError(source, "markers", f"markers named twice (after mirroring): {', '.join(duplicated)}")
+        raise RecordingError(source, "markers", f"markers named twice (after mirroring): {', '.join(duplicated)}")
     pairs: dict[str, list[tuple[str, str]]] = {}
     for group, listed in (data.get("scale_pairs") or {}).items():
         key = f"scale_pairs.{group}"
         sided = f"{group}_r" in SCALE_GROUPS
         if group not in SCALE_GROUPS and not sided:
-            raise ScenarioError(source, key, "unknown scale group (known: pelvis, torso, thigh, shank, foot, upper_arm, "
+            raise RecordingError(source, key, "unknown scale group (known: pelvis, torso, thigh, shank, foot, upper_arm, "
                                 "forearm)")
         if not isinstance(listed, list) or not all(isinstance(p, list) and len(p) == 2 for p in listed):
-            raise ScenarioError(source, key, "expected a list of [marker, marker] pairs")
+            raise RecordingError(source, key, "expected a list of [marker, marker] pairs")
         for a, b in listed:
             for m in (a, b):
                 if m not in names:
-                    raise ScenarioError(source, key, f"{m!r} is not a marker of the map")
+                    raise RecordingError(source, key, f"{m!r} is not a marker of the map")
             if sided:
                 pairs.setdefault(f"{group}_r", []).append((a, b))
                 ma, mb = _mirror_name(a, right, left) or a, _mirror_name(b, right, left) or b

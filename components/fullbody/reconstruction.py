@@ -27,7 +27,7 @@ import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
 from components.body.analysis.markers import MarkerData
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 from .markermap import FullBodyMarkerMap
 from .model import FullBodyModel, build_model
@@ -94,7 +94,7 @@ def _measured(markers: MarkerData, marker_map: FullBodyMarkerMap) -> np.ndarray:
     missing = marker_map.missing(markers.names)
     anatomical = [m.name for m in marker_map.markers if not m.technical and m.name in missing]
     if anatomical:
-        raise ScenarioError(markers.source, "markers", f"full-body marker map '{marker_map.name}' ({marker_map.source}) "
+        raise RecordingError(markers.source, "markers", f"full-body marker map '{marker_map.name}' ({marker_map.source}) "
                             f"needs markers not in the file: {', '.join(anatomical)}")
     out = np.full((markers.n_frames, len(marker_map.markers), 3), np.nan)
     for k, m in enumerate(marker_map.markers):
@@ -227,7 +227,7 @@ def _initial(model: FullBodyModel, measured: np.ndarray, source: str) -> np.ndar
     rows = model.marker_joint == pelvis
     seen = np.isfinite(measured[:, rows]).all(axis=2).sum(axis=1) >= 3
     if not seen.any():
-        raise ScenarioError(source, "markers", "no frame shows three of the pelvis markers "
+        raise RecordingError(source, "markers", "no frame shows three of the pelvis markers "
                             f"({', '.join(n for n, r in zip(model.marker_names, rows) if r)})")
     q0 = pelvis_pose(model, measured[int(np.argmax(seen))])
     for k, n in enumerate(model.params.joint_names):
@@ -259,7 +259,7 @@ def calibrate(markers: MarkerData, marker_map: FullBodyMarkerMap, mass_kg: float
         scales = measure_scales(at(height_m), marker_map, measured, up)
         params = FullBodyParameters.from_subject(mass_kg, height_m, scales, gravity_m_s2)
     except ValueError as exc:
-        raise ScenarioError(markers.source, "subject", str(exc)) from None
+        raise RecordingError(markers.source, "subject", str(exc)) from None
     model = build_model(params, marker_map, up)
 
     frames = np.arange(0, markers.n_frames, CALIBRATION_STRIDE)

@@ -15,7 +15,7 @@ from components.body.analysis.dynamics import inverse_dynamics
 from components.body.analysis.synthetic import synthetic_markers
 from components.forceplate.offline import zero_phase_lowpass
 from cosim.cli import main
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 
 def _analyze_cli(capsys, *args) -> tuple[int, str, str]:
@@ -79,7 +79,7 @@ def test_map_naming_markers_absent_from_the_file(synthetic, tmp_path, capsys):
 def test_map_with_an_unknown_landmark_is_refused(synthetic, tmp_path):
     marker_map = tmp_path / "map.yaml"
     marker_map.write_text("landmarks:\n  ankle: [r_ankle]\n  knee: [r_knee]\n  hip: [R_HJC]\n  elbow: [R_elbow]\n")
-    with pytest.raises(ScenarioError, match="landmarks.elbow: unknown landmark"):
+    with pytest.raises(RecordingError, match="landmarks.elbow: unknown landmark"):
         analyze_recording(synthetic.trc, MASS_KG, marker_map=marker_map)
 
 

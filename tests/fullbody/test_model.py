@@ -10,7 +10,7 @@ from components.fullbody.markermap import load_full_body_map
 from components.fullbody.model import build_model
 from components.fullbody.parameters import DE_LEVA_3D, FullBodyParameters
 from components.fullbody.reconstruction import calibrate, reconstruct
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 
 def test_dof_count_mass_and_de_leva_inertias():
@@ -61,7 +61,7 @@ def test_marker_map_mirrors_and_refuses_bad_files(tmp_path):
     for k, (text, key) in enumerate(cases.items()):
         path = tmp_path / f"bad{k}.yaml"
         path.write_text(text)
-        with pytest.raises(ScenarioError) as err:
+        with pytest.raises(RecordingError) as err:
             load_full_body_map(path)
         assert err.value.source == str(path) and err.value.key == key, (text, err.value)
 
@@ -122,7 +122,7 @@ def test_hostile_marker_files():
     keep = [k for k, n in enumerate(markers.names) if n not in ("r_knee", "C7")]
     lacking = MarkerData("lacking.trc", tuple(markers.names[k] for k in keep), markers.positions_m[:, keep],
                          markers.rate_hz, 1, markers.time_s)
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(RecordingError) as err:
         calibrate(lacking, load_full_body_map(), 70.0)
     assert err.value.source == "lacking.trc" and "r_knee" in err.value.message and "C7" in err.value.message
     hidden = markers.positions_m.copy()
@@ -134,6 +134,6 @@ def test_hostile_marker_files():
     knee = rec.q[:, model.params.joint_names.index("knee_angle_r")]
     assert np.all(np.isfinite(rec.q)) and np.max(np.abs(knee[10:] - q[10:, truth.params.joint_names.index("knee_angle_r")])) < 0.03
     hidden[:, pelvis] = np.nan
-    with pytest.raises(ScenarioError, match="pelvis markers"):
+    with pytest.raises(RecordingError, match="pelvis markers"):
         calibrate(MarkerData("blind.trc", markers.names, hidden, markers.rate_hz, 1, markers.time_s),
                   load_full_body_map(), 70.0, 1.75)

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from components.plotting import save  # noqa: E402
-from cosim.errors import ScenarioError  # noqa: E402
+from cosim.errors import RecordingError  # noqa: E402
 
 from .pipeline import Analysis  # noqa: E402
 
@@ -162,11 +162,11 @@ def trace_from_analysis(analysis: Analysis, rise_index: int | None = None, label
     """The ``rise_index``-th rise (default: the first one not cut by the record's edges)."""
     rises = analysis.rises
     if not rises:
-        raise ScenarioError(analysis.markers.source, "rises", "no rise found in the recording")
+        raise RecordingError(analysis.markers.source, "rises", "no rise found in the recording")
     if rise_index is None:
         rise_index = next((i for i, r in enumerate(rises) if r.complete), 0)
     if not 0 <= rise_index < len(rises):
-        raise ScenarioError(analysis.markers.source, "rise", f"rise {rise_index + 1} asked, {len(rises)} found")
+        raise RecordingError(analysis.markers.source, "rise", f"rise {rise_index + 1} asked, {len(rises)} found")
     mass = analysis.params.mass_kg
     rise = rises[rise_index]
     contacts = [s.seat_contact_s for s in analysis.sits if s.seat_contact_s <= rise.onset_s]
@@ -204,15 +204,15 @@ def trace_from_table(path: str | Path, label: str | None = None) -> RiseTrace:
     try:
         frame = pd.read_parquet(path) if Path(path).suffix.lower() == ".parquet" else pd.read_csv(path)
     except (OSError, ValueError) as exc:
-        raise ScenarioError(source, "", f"cannot read the table ({exc})") from None
+        raise RecordingError(source, "", f"cannot read the table ({exc})") from None
     needed = {name: _column(frame, name) for name in ("time", "q_ankle", "q_knee", "q_hip", "chair_contact")}
     missing = [name for name, values in needed.items() if values is None]
     if missing:
-        raise ScenarioError(source, "columns", f"missing {', '.join(missing)}")
+        raise RecordingError(source, "columns", f"missing {', '.join(missing)}")
     seated = needed["chair_contact"] > 0.5
     leaving = np.nonzero(seated[:-1] & ~seated[1:])[0]
     if leaving.size == 0:
-        raise ScenarioError(source, "chair_contact", "the subject never leaves the seat")
+        raise RecordingError(source, "chair_contact", "the subject never leaves the seat")
     t = needed["time"]
     seat_off = t[leaving[0] + 1]
     force_y = _column(frame, "force_y")

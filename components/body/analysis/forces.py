@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 from .markers import UNIT_TO_M, _open_c3d, _parameter
 from .sagittal import SagittalFrame
@@ -59,7 +59,7 @@ class ForceData:
         time_s = np.asarray(time_s, float)
         slack = 0.5 / self.rate_hz
         if time_s[0] < self.time_s[0] - slack or time_s[-1] > self.time_s[-1] + slack:
-            raise ScenarioError(self.source, "time", f"forces cover {self.time_s[0]:.3f}-{self.time_s[-1]:.3f} s, the "
+            raise RecordingError(self.source, "time", f"forces cover {self.time_s[0]:.3f}-{self.time_s[-1]:.3f} s, the "
                                 f"markers {time_s[0]:.3f}-{time_s[-1]:.3f} s")
         wrench = np.column_stack([np.interp(time_s, self.time_s, self.wrench[:, i]) for i in range(3)])
         chair = None if self.chair_force_y_n is None else np.interp(time_s, self.time_s, self.chair_force_y_n)
@@ -78,18 +78,18 @@ def read_force_csv(path: str | Path) -> ForceData:
     try:
         frame = pd.read_csv(path)
     except (OSError, pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise ScenarioError(source, "", f"cannot read the CSV ({exc})") from None
+        raise RecordingError(source, "", f"cannot read the CSV ({exc})") from None
     columns = {name: _column(frame, name) for name in ("time", *CHANNELS, "chair_force_y")}
     missing = [n for n in ("time", *CHANNELS) if columns[n] is None]
     if missing:
-        raise ScenarioError(source, "columns", f"missing {', '.join(missing)} (has: {', '.join(map(str, frame.columns[:10]))})")
+        raise RecordingError(source, "columns", f"missing {', '.join(missing)} (has: {', '.join(map(str, frame.columns[:10]))})")
     data = frame[[columns[n] for n in ("time", *CHANNELS)]].to_numpy(float)
     bad = ~np.isfinite(data).all(axis=1)
     if bad.any():
-        raise ScenarioError(source, f"row {int(np.argmax(bad)) + 2}", f"{int(bad.sum())} rows with empty or NaN values")
+        raise RecordingError(source, f"row {int(np.argmax(bad)) + 2}", f"{int(bad.sum())} rows with empty or NaN values")
     time = data[:, 0]
     if len(time) < 2 or np.any(np.diff(time) <= 0):
-        raise ScenarioError(source, columns["time"], "time must increase from row to row")
+        raise RecordingError(source, columns["time"], "time must increase from row to row")
     chair = frame[columns["chair_force_y"]].to_numpy(float) if columns["chair_force_y"] else None
     return ForceData(source, time, data[:, 1:], chair, 1.0 / float(np.median(np.diff(time))))
 
@@ -100,13 +100,13 @@ def read_c3d_forces(path: str | Path, frame: SagittalFrame) -> ForceData:
     c3d = _open_c3d(path)
     platforms = c3d["data"].get("platform", [])
     if not platforms:
-        raise ScenarioError(source, "FORCE_PLATFORM", "the file has no force platform")
+        raise RecordingError(source, "FORCE_PLATFORM", "the file has no force platform")
     analog_rate = float(_parameter(c3d["parameters"]["ANALOG"], "RATE", c3d["header"]["analogs"]["frame_rate"]))
     total_force, total_moment = 0.0, 0.0
     for platform in platforms:
         scale = UNIT_TO_M.get(str(platform["unit_position"]).lower(), None)
         if scale is None:
-            raise ScenarioError(source, "POINT:UNITS", f"unknown position unit {platform['unit_position']!r} of the platform")
+            raise RecordingError(source, "POINT:UNITS", f"unknown position unit {platform['unit_position']!r} of the platform")
         force = np.asarray(platform["force"], float).T  # (n, 3), lab frame
         cop = np.asarray(platform["center_of_pressure"], float).T * scale
         cop = np.where(np.isfinite(cop), cop, 0.0)  # an unloaded plate has no CoP, and no moment
@@ -115,7 +115,7 @@ def read_c3d_forces(path: str | Path, frame: SagittalFrame) -> ForceData:
     sagittal = frame.project_vector(total_force)
     vertical_mean = float(np.mean(sagittal[:, 1]))
     if abs(vertical_mean) < 1e-6:
-        raise ScenarioError(source, "FORCE_PLATFORM", "the platforms carry no vertical load")
+        raise RecordingError(source, "FORCE_PLATFORM", "the platforms carry no vertical load")
     sign = 1.0 if vertical_mean > 0 else -1.0
     note = "as in the file" if sign > 0 else "reversed (the file gives the force on the plate)"
     n = len(sagittal)
@@ -127,9 +127,9 @@ def read_forces(path: str | Path, frame: SagittalFrame) -> ForceData:
     """Read plate data from a ``.csv`` or ``.c3d`` file (see the module docstring)."""
     suffix = Path(path).suffix.lower()
     if not Path(path).is_file():
-        raise ScenarioError(str(path), "", "no such file")
+        raise RecordingError(str(path), "", "no such file")
     if suffix == ".csv":
         return read_force_csv(path)
     if suffix == ".c3d":
         return read_c3d_forces(path, frame)
-    raise ScenarioError(str(path), "", f"unknown force file type {suffix!r} (expected .csv or .c3d)")
+    raise RecordingError(str(path), "", f"unknown force file type {suffix!r} (expected .csv or .c3d)")

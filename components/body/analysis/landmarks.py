@@ -29,7 +29,7 @@ import numpy as np
 import scipy.interpolate
 import yaml
 
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 from .markers import MarkerData
 
@@ -68,24 +68,24 @@ def load_marker_map(path: str | Path) -> MarkerMap:
     try:
         data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read the marker map ({exc.strerror})") from None
+        raise RecordingError(source, "", f"cannot read the marker map ({exc.strerror})") from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(source, "", f"not valid YAML ({str(exc).splitlines()[0]})") from None
+        raise RecordingError(source, "", f"not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict) or not isinstance(data.get("landmarks"), dict):
-        raise ScenarioError(source, "landmarks", "expected a mapping 'landmarks: {ankle: [...], knee: [...], ...}'")
+        raise RecordingError(source, "landmarks", "expected a mapping 'landmarks: {ankle: [...], knee: [...], ...}'")
     landmarks: dict[str, tuple[str, ...]] = {}
     for key, names in data["landmarks"].items():
         if key not in LANDMARKS:
-            raise ScenarioError(source, f"landmarks.{key}", f"unknown landmark (known: {', '.join(LANDMARKS)})")
+            raise RecordingError(source, f"landmarks.{key}", f"unknown landmark (known: {', '.join(LANDMARKS)})")
         names = [names] if isinstance(names, str) else names
         if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
-            raise ScenarioError(source, f"landmarks.{key}", "expected a non-empty list of marker names")
+            raise RecordingError(source, f"landmarks.{key}", "expected a non-empty list of marker names")
         landmarks[key] = tuple(names)
     absent = [k for k in REQUIRED if k not in landmarks]
     if absent:
-        raise ScenarioError(source, "landmarks", f"missing {', '.join(absent)} (required: {', '.join(REQUIRED)})")
+        raise RecordingError(source, "landmarks", f"missing {', '.join(absent)} (required: {', '.join(REQUIRED)})")
     if not any(k in landmarks for k in TRUNK):
-        raise ScenarioError(source, "landmarks", "needs 'shoulder' or 'head' for the trunk")
+        raise RecordingError(source, "landmarks", "needs 'shoulder' or 'head' for the trunk")
     return MarkerMap(str(data.get("name", Path(path).stem)), landmarks, source)
 
 
@@ -99,14 +99,14 @@ def choose_marker_map(markers: MarkerData, marker_map: str | Path | MarkerMap | 
 
     Raises
     ------
-    ScenarioError
+    RecordingError
         When the map names markers the file lacks (listing them), or no shipped map fits.
     """
     if marker_map is not None:
         chosen = marker_map if isinstance(marker_map, MarkerMap) else load_marker_map(marker_map)
         missing = chosen.missing(markers)
         if missing:
-            raise ScenarioError(markers.source, "markers", f"marker map '{chosen.name}' ({chosen.source}) names markers "
+            raise RecordingError(markers.source, "markers", f"marker map '{chosen.name}' ({chosen.source}) names markers "
                                 f"not in the file: {', '.join(missing)}")
         return chosen
     candidates = default_maps()
@@ -114,7 +114,7 @@ def choose_marker_map(markers: MarkerData, marker_map: str | Path | MarkerMap | 
         if not candidate.missing(markers):
             return candidate
     closest = min(candidates, key=lambda c: len(c.missing(markers)))
-    raise ScenarioError(markers.source, "markers", f"no shipped marker map fits (closest '{closest.name}' lacks "
+    raise RecordingError(markers.source, "markers", f"no shipped marker map fits (closest '{closest.name}' lacks "
                         f"{', '.join(closest.missing(markers))}); give one with --marker-map")
 
 
@@ -142,14 +142,14 @@ def fill_gaps(trajectory: np.ndarray, max_gap_frames: int, source: str, name: st
     if not missing.any():
         return trajectory, 0
     if missing.all():
-        raise ScenarioError(source, name, "marker never seen (all frames missing)")
+        raise RecordingError(source, name, "marker never seen (all frames missing)")
     padded = np.concatenate([[False], missing, [False]])
     starts = np.nonzero(padded[1:-1] & ~padded[:-2])[0]
     ends = np.nonzero(padded[1:-1] & ~padded[2:])[0]
     for start, end in zip(starts, ends):
         length = end - start + 1
         if length > max_gap_frames:
-            raise ScenarioError(source, name, f"gap of {length} frames (frames {start + 1}-{end + 1}, "
+            raise RecordingError(source, name, f"gap of {length} frames (frames {start + 1}-{end + 1}, "
                                 f"{start / rate_hz:.2f}-{end / rate_hz:.2f} s) longer than the {max_gap_frames} "
                                 "frames that are interpolated")
     seen = np.nonzero(~missing)[0]

@@ -3,7 +3,7 @@
 Every reader returns a :class:`MarkerData` in metres, with the lab's vertical axis named, so
 that the rest of the analysis never sees a file's own units or axis order. Problems with a
 file (unknown unit, truncated header, unreadable numbers) raise
-:class:`cosim.errors.ScenarioError` naming the file and the offending header key.
+:class:`cosim.errors.RecordingError` naming the file and the offending header key.
 
 Axes: TRC files carry no axis description; OpenSim writes them with +Y up, which is the
 default here. C3D files name their screen axes in ``POINT:X_SCREEN`` / ``POINT:Y_SCREEN``; the
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 #: Length units a file may declare, to metres. Lower-cased before the look-up.
 UNIT_TO_M = {"mm": 1e-3, "millimeters": 1e-3, "millimetres": 1e-3, "cm": 1e-2, "centimeters": 1e-2,
@@ -58,11 +58,11 @@ class MarkerData:
         return int(self.positions_m.shape[0])
 
     def marker(self, name: str) -> np.ndarray:
-        """Trajectory (n_frames, 3) m of marker ``name``; ScenarioError if absent."""
+        """Trajectory (n_frames, 3) m of marker ``name``; RecordingError if absent."""
         try:
             index = self.names.index(name)
         except ValueError:
-            raise ScenarioError(self.source, name, f"no marker named {name!r} in the file "
+            raise RecordingError(self.source, name, f"no marker named {name!r} in the file "
                                 f"({len(self.names)} markers: {', '.join(self.names[:8])}...)") from None
         return self.positions_m[:, index, :]
 
@@ -70,14 +70,14 @@ class MarkerData:
 def _unit_scale(source: str, key: str, unit: str) -> float:
     scale = UNIT_TO_M.get(unit.strip().lower())
     if scale is None:
-        raise ScenarioError(source, key, f"unknown length unit {unit!r} (known: mm, cm, m)")
+        raise RecordingError(source, key, f"unknown length unit {unit!r} (known: mm, cm, m)")
     return scale
 
 
 def _axis_index(source: str, axis: str) -> int:
     index = AXES.get(axis.strip().lstrip("+-").lower())
     if index is None:
-        raise ScenarioError(source, "vertical_axis", f"expected x, y or z (got {axis!r})")
+        raise RecordingError(source, "vertical_axis", f"expected x, y or z (got {axis!r})")
     return index
 
 
@@ -106,31 +106,31 @@ def read_trc(path: str | Path, vertical_axis: str | None = None) -> MarkerData:
     try:
         lines = Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
     except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read the file ({exc.strerror})") from None
+        raise RecordingError(source, "", f"cannot read the file ({exc.strerror})") from None
     header_row = next((i for i, line in enumerate(lines[:10]) if line.split("\t")[0].strip() == "DataRate"), None)
     if header_row is None or header_row + 3 >= len(lines):
-        raise ScenarioError(source, "header", "not a TRC file: no 'DataRate' header line in the first lines")
+        raise RecordingError(source, "header", "not a TRC file: no 'DataRate' header line in the first lines")
     keys = [k.strip() for k in lines[header_row].split("\t")]
     values = [v.strip() for v in lines[header_row + 1].split("\t")]
     header = dict(zip(keys, values))
     for key in ("DataRate", "Units"):
         if not header.get(key):
-            raise ScenarioError(source, key, "missing from the header")
+            raise RecordingError(source, key, "missing from the header")
     try:
         rate = float(header["DataRate"])
     except ValueError:
-        raise ScenarioError(source, "DataRate", f"not a number ({header['DataRate']!r})") from None
+        raise RecordingError(source, "DataRate", f"not a number ({header['DataRate']!r})") from None
     if not (np.isfinite(rate) and rate > 0):
-        raise ScenarioError(source, "DataRate", f"must be > 0 Hz (got {rate!r})")
+        raise RecordingError(source, "DataRate", f"must be > 0 Hz (got {rate!r})")
     scale = _unit_scale(source, "Units", header["Units"])
 
     label_fields = lines[header_row + 2].split("\t")
     if len(label_fields) < 3 or label_fields[0].strip() != "Frame#":
-        raise ScenarioError(source, "Frame#", "the marker-name line should start with 'Frame#', 'Time'")
+        raise RecordingError(source, "Frame#", "the marker-name line should start with 'Frame#', 'Time'")
     names = tuple(n.strip() for n in label_fields[2:] if n.strip())
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
-        raise ScenarioError(source, "markers", f"duplicated marker names: {', '.join(dup)}")
+        raise RecordingError(source, "markers", f"duplicated marker names: {', '.join(dup)}")
     width = 2 + 3 * len(names)
 
     rows = []
@@ -142,9 +142,9 @@ def read_trc(path: str | Path, vertical_axis: str | None = None) -> MarkerData:
         try:
             rows.append([float(f) if f.strip() else np.nan for f in fields])
         except ValueError:
-            raise ScenarioError(source, f"line {number}", "a field is not a number") from None
+            raise RecordingError(source, f"line {number}", "a field is not a number") from None
     if not rows:
-        raise ScenarioError(source, "data", "no data rows")
+        raise RecordingError(source, "data", "no data rows")
     data = np.array(rows)
     time = data[:, 1]
     if not np.all(np.isfinite(time)):
@@ -193,13 +193,13 @@ def _open_c3d(path: str | Path):
     try:
         import ezc3d
     except ImportError:
-        raise ScenarioError(source, "", "reading C3D needs the 'ezc3d' package (pip install ezc3d)") from None
+        raise RecordingError(source, "", "reading C3D needs the 'ezc3d' package (pip install ezc3d)") from None
     if not Path(path).is_file():
-        raise ScenarioError(source, "", "no such file")
+        raise RecordingError(source, "", "no such file")
     try:
         return ezc3d.c3d(str(path), extract_forceplat_data=True)
     except Exception as exc:  # noqa: BLE001 - ezc3d raises bare RuntimeErrors on bad files
-        raise ScenarioError(source, "", f"not a readable C3D file ({exc})") from None
+        raise RecordingError(source, "", f"not a readable C3D file ({exc})") from None
 
 
 def _parameter(group: dict, name: str, default):
@@ -221,7 +221,7 @@ def read_markers(path: str | Path, vertical_axis: str | None = None) -> MarkerDa
         return read_trc(path, vertical_axis)
     if suffix == ".c3d":
         return read_c3d(path, vertical_axis)
-    raise ScenarioError(str(path), "", f"unknown marker file type {suffix!r} (expected .trc or .c3d)")
+    raise RecordingError(str(path), "", f"unknown marker file type {suffix!r} (expected .trc or .c3d)")
 
 
 def write_trc(path: str | Path, names: list[str], positions_m: np.ndarray, rate_hz: float,

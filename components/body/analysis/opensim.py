@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 
 def read_mot(path: str | Path) -> pd.DataFrame:
@@ -40,7 +40,7 @@ def read_mot(path: str | Path) -> pd.DataFrame:
     try:
         end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
     except StopIteration:
-        raise ScenarioError(source, "endheader", "not an OpenSim table: no 'endheader' line") from None
+        raise RecordingError(source, "endheader", "not an OpenSim table: no 'endheader' line") from None
     in_degrees = any(line.strip().lower() == "indegrees=yes" for line in lines[:end])
     names = lines[end + 1].split()
     data = np.array([[float(v) for v in line.split()] for line in lines[end + 2:] if line.strip()])

@@ -17,7 +17,7 @@ import numpy as np
 from components.body.anthropometrics import BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.forceplate.offline import zero_phase_lowpass
-from cosim.errors import ScenarioError
+from cosim.errors import RecordingError
 
 from .dynamics import ZMP_MIN_FORCE_FRACTION, MotionQuantities, motion_quantities, zero_moment_point
 from .events import Rise, Sit, detect_movements, off_seat_mask
@@ -139,7 +139,7 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
     Analysis
     """
     if markers.n_frames < 3 * (2 * ((options.filter_order + 1) // 2) + 1) + 1:
-        raise ScenarioError(markers.source, "data", f"{markers.n_frames} frames are too few to filter")
+        raise RecordingError(markers.source, "data", f"{markers.n_frames} frames are too few to filter")
     chosen = choose_marker_map(markers, marker_map)
     lab, filled = landmark_trajectories(markers, chosen, options.max_gap_frames)
     up = markers.vertical_axis if options.vertical_axis is None else "xyz".index(options.vertical_axis.lower()[-1])
@@ -147,25 +147,25 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
         frame = fit_sagittal_frame(lab, up, options.floor_height_m,
                                    None if options.anterior is None else np.asarray(options.anterior, float))
     except ValueError as exc:
-        raise ScenarioError(markers.source, "anterior", str(exc)) from None
+        raise RecordingError(markers.source, "anterior", str(exc)) from None
     measured = {name: frame.project(p) for name, p in lab.items()}
 
     if options.lengths == "table":
         if height_m is None:
-            raise ScenarioError(markers.source, "height", "segment lengths from the tables need the subject's height")
+            raise RecordingError(markers.source, "height", "segment lengths from the tables need the subject's height")
         try:
             params = BodyParameters.from_subject(mass_kg, height_m, options.table)
         except ValueError as exc:
-            raise ScenarioError(markers.source, "subject", str(exc)) from None
+            raise RecordingError(markers.source, "subject", str(exc)) from None
         lengths = table_lengths(params)
     elif options.lengths == "measured":
         lengths = measure_segment_lengths(measured)
         try:
             params = parameters_from_lengths(mass_kg, lengths, height_m, options.table)
         except ValueError as exc:
-            raise ScenarioError(markers.source, "subject", str(exc)) from None
+            raise RecordingError(markers.source, "subject", str(exc)) from None
     else:
-        raise ScenarioError(markers.source, "lengths", f"expected 'measured' or 'table' (got {options.lengths!r})")
+        raise RecordingError(markers.source, "lengths", f"expected 'measured' or 'table' (got {options.lengths!r})")
 
     body = SymbolicBody(params)
     fitted = tuple(name for name in FITTED if name in measured)
@@ -173,7 +173,7 @@ def analyze_markers(markers: MarkerData, mass_kg: float, height_m: float | None 
     reconstruction = reconstruct_joint_angles(model, measured)
     # Without joint limits, a mirrored plane fits as well with the knees bending backwards.
     if np.median(reconstruction.q[:, 1]) < -KNEE_HYPEREXTENSION_RAD:
-        raise ScenarioError(markers.source, "anterior", "the knees bend backwards in this plane: the anterior direction "
+        raise RecordingError(markers.source, "anterior", "the knees bend backwards in this plane: the anterior direction "
                             "is reversed")
     motion = motion_quantities(body, markers.time_s, reconstruction.q, markers.rate_hz,
                                options.cutoff_hz, options.filter_order)
