@@ -71,7 +71,7 @@ def build_time(cold: bool) -> float:
     env = dict(os.environ)
     if cold:
         env["STS_COSIM_FMU_DIR"] = tempfile.mkdtemp(prefix="bench-cold-")
-    code = ("import time; from cosim.components import builtin_fmu; t=time.perf_counter(); "
+    code = ("import time; from cosim.sources import builtin_fmu; t=time.perf_counter(); "
             "[builtin_fmu(n) for n in ('qp_controller', 'pd_controller', 'forceplate')]; print(time.perf_counter()-t)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT, env=env)
     return float(out.stdout.strip())

@@ -36,7 +36,7 @@ def sweep_file(folder: Path, runs: int, duration_s: float) -> Path:
     path = folder / f"bench_{runs}.yaml"
     path.write_text(f"""
 base: {ROOT / 'scenarios' / 'demo_servo.yaml'}
-set: {{postprocess: "cosim.sweep.demo_metrics:servo_summary", duration_s: {duration_s}}}
+set: {{postprocess: "cosim.demo.metrics:servo_summary", duration_s: {duration_s}}}
 timeout_s: 120
 axes:
   period_s:
@@ -76,7 +76,7 @@ def warm_up() -> None:
     """Import what a run imports (about 2 s per fresh process), before the clock starts."""
     import importlib
 
-    for module in ("cosim.run", "cosim.sweep.task", "fmpy", "pyarrow.parquet", "cosim.sweep.demo_metrics"):
+    for module in ("cosim.run", "cosim.sweep.task", "fmpy", "pyarrow.parquet", "cosim.demo.metrics"):
         importlib.import_module(module)
 
 

@@ -167,7 +167,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .components import available, builtin_fmu
+    from .sources import available, builtin_fmu
 
     console = console_for(args.quiet)
     names = args.names or available("cosim.fmus")

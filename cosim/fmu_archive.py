@@ -1,6 +1,6 @@
 """Checks of an FMU archive before anything is extracted from it.
 
-An FMU is a zip file from somebody else. Before it is unpacked (by :class:`cosim.components.
+An FMU is a zip file from somebody else. Before it is unpacked (by :class:`cosim.fmu.
 FmuComponent`, ``cosim validate`` or an export) every entry is checked: no absolute path, no
 ``..`` component, no symbolic link, no more than :data:`~cosim.limits.MAX_FMU_ENTRIES`
 entries and no more than :data:`~cosim.limits.MAX_FMU_UNPACKED_BYTES` unpacked in all (a zip

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .component import Component, ComponentError
-from .components import FmuComponent, available, builtin_fmu, native_class
+from .fmu import FmuComponent
+from .sources import available, builtin_fmu, native_class
 from .errors import CosimError, ScenarioError
 from .limits import MAX_BUFFER_BYTES, byte_size
 from .links import LinkTiming

@@ -36,7 +36,7 @@ def validate_fmu_file(path: Path) -> list[str]:
         return [f"model description cannot be read: {exc}"]
     if problems:
         return problems
-    from .components import FmuComponent
+    from .fmu import FmuComponent
 
     try:
         component = FmuComponent(path, "validate")

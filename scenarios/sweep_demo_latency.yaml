@@ -6,7 +6,7 @@ name: demo_latency
 description: demo servo, controller period x feedback latency
 base: demo_servo.yaml
 set:
-  postprocess: cosim.sweep.demo_metrics:servo_summary
+  postprocess: cosim.demo.metrics:servo_summary
 design: grid
 seed: 7
 timeout_s: 60
@@ -31,6 +31,6 @@ map:
   y: period_s
   metrics: [success, final_error_m, overshoot]
 prediction:
-  function: cosim.sweep.demo_prediction:servo_stability
+  function: cosim.demo.prediction:servo_stability
   options: {period_axis: period_s, latency_axis: latency_s}
   compare: stable

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..components import builtin_fmu, file_sha256, native_class, native_fingerprint
+from ..fmu import file_sha256
+from ..sources import builtin_fmu, native_class, native_fingerprint
 from ..errors import ScenarioError
 from ..scenario import apply_overrides, validate
 from ..system import load_component

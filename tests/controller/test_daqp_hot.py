@@ -14,7 +14,7 @@ from components.controller.qp_controller import (
     DIAGNOSTIC_OUTPUTS, MEMORY_OFFSET, STATES, WORKING_SET_INDEX, _solver, build_qp_controller, hot_daqp,
     qp_controller_spec)
 from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
 from controller_closed_loop import plant_step

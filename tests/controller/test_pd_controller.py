@@ -12,7 +12,7 @@ from components.controller.pd_controller import (
     plan_rise, planned_motion, planned_start)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from cosim.component import ComponentError
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
 from controller_closed_loop import rise_metrics, simulate

@@ -7,7 +7,7 @@ import pytest
 
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, MEMORY_OFFSET, STATES, build_qp_controller
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
 N_STATES = 10_000

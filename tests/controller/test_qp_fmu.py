@@ -9,7 +9,7 @@ from components.body.anthropometrics import seated_posture
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, build_qp_controller, qp_controller_spec
 from cosim.component import ComponentError
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
 from controller_closed_loop import plant_step

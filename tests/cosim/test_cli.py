@@ -64,7 +64,7 @@ def test_python_api_mirrors_the_cli(tmp_path):
 
 
 def test_a_builtin_fmu_is_found_again_without_rebuilding(tmp_path):
-    from cosim.components import builtin_fmu
+    from cosim.sources import builtin_fmu
 
     first = builtin_fmu("demo_plant", {"mass_kg": 2.0}, tmp_path)
     index = list((tmp_path / "builtin-index").glob("*.json"))

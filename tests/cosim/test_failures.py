@@ -109,7 +109,7 @@ def test_each_instance_gets_its_own_messages_whatever_else_logs(failing_fmu, gai
 
     from fmpy import simulate_fmu
 
-    from cosim.components import FmuComponent
+    from cosim.fmu import FmuComponent
 
     for _ in range(3):  # instances come and go; their callbacks are collected
         other = FmuComponent(gain_fmu, "other")

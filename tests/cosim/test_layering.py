@@ -38,3 +38,15 @@ def test_every_function_of_the_master_is_under_60_lines():
         long += [f"{name}:{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
                  if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno + 1 >= 60]
     assert not long, long
+
+
+def test_the_framework_imports_nothing_of_the_human_system():
+    """``cosim`` runs any FMI components: the ``components`` packages plug in through entry points."""
+    found = []
+    for path in modules():
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
+            found += [f"{path.relative_to(COSIM)}:{node.lineno} {name}" for name in names
+                      if name == "components" or name.startswith("components.")]
+    assert not found, found

@@ -15,7 +15,7 @@ from cosim.plan import compile, feedback_loops, link_steps
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario, validate
 from cosim.system import assemble
-from cosim.sweep.demo_prediction import _loop_parameters
+from cosim.demo.prediction import _loop_parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 SERVO = ROOT / "scenarios" / "demo_servo.yaml"

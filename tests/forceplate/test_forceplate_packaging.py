@@ -9,7 +9,7 @@ from fmpy.fmi1 import FMICallException
 from components.forceplate.fmu import build_forceplate
 from components.forceplate.offline import reference_sensor_chain
 from components.forceplate.parameters import BuildOptions
-from cosim.components import builtin_fmu
+from cosim.sources import builtin_fmu
 
 
 def test_entry_point_builds_the_plate(fmu_dir, plate):

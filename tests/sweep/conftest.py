@@ -22,7 +22,7 @@ def demo_sweep_text(periods="[0.002, 0.01]", latencies="[0.0, 0.02, 0.04]", extr
 name: demo_small
 base: {DEMO_SERVO}
 set:
-  postprocess: cosim.sweep.demo_metrics:servo_summary
+  postprocess: cosim.demo.metrics:servo_summary
 seed: 3
 timeout_s: 60
 axes:
@@ -38,7 +38,7 @@ metrics: [final_error_m, overshoot, stable]
 success: stable and abs(final_error_m) < 0.005
 map: {{x: latency_s, y: period_s}}
 prediction:
-  function: cosim.sweep.demo_prediction:servo_stability
+  function: cosim.demo.prediction:servo_stability
   options: {{period_axis: period_s, latency_axis: latency_s}}
   compare: stable
 {extra}"""

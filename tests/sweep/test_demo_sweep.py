@@ -7,7 +7,7 @@ import json
 import pandas as pd
 
 from cosim.cli import main
-from cosim.sweep.demo_prediction import _loop_parameters, max_stable_feedback_steps, spectral_radius
+from cosim.demo.prediction import _loop_parameters, max_stable_feedback_steps, spectral_radius
 from cosim.sweep.store import Store
 
 
@@ -67,8 +67,8 @@ def test_controller_swap_as_group_gives_maps_side_by_side(tmp_path):
     from conftest import demo_sweep_text, write
 
     text = demo_sweep_text(periods="[0.002, 0.005]", latencies="[0.0, 0.03]", extra=FACETED).replace(
-        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
-        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n  duration_s: 1.5\n")
+        "  postprocess: cosim.demo.metrics:servo_summary\n",
+        "  postprocess: cosim.demo.metrics:servo_summary\n  duration_s: 1.5\n")
     out = tmp_path / "out"
     assert main(["sweep", str(write(tmp_path / "faceted.yaml", text)), "--executor", "serial", "--out", str(out),
                  "--quiet"]) == 0
@@ -92,10 +92,10 @@ def test_disagreements_with_the_prediction_are_listed(tmp_path):
     from conftest import demo_sweep_text, write
 
     text = demo_sweep_text(periods="[0.002]", latencies="[0.0, 0.04]").replace(
-        "cosim.sweep.demo_prediction:servo_stability", "pessimist:nothing_is_stable").replace(
+        "cosim.demo.prediction:servo_stability", "pessimist:nothing_is_stable").replace(
         "  options: {period_axis: period_s, latency_axis: latency_s}\n", "").replace(
-        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
-        "  postprocess: cosim.sweep.demo_metrics:servo_summary\n  duration_s: 1.0\n")
+        "  postprocess: cosim.demo.metrics:servo_summary\n",
+        "  postprocess: cosim.demo.metrics:servo_summary\n  duration_s: 1.0\n")
     out = tmp_path / "out"
     assert main(["sweep", str(write(tmp_path / "p.yaml", text)), "--executor", "serial", "--out", str(out),
                  "--quiet"]) == 0
@@ -112,7 +112,7 @@ def test_latin_hypercube_sweep_is_drawn_as_scatter_maps(tmp_path, capsys):
 
     text = f"""
 base: {DEMO_SERVO}
-set: {{postprocess: "cosim.sweep.demo_metrics:servo_summary", duration_s: 0.5}}
+set: {{postprocess: "cosim.demo.metrics:servo_summary", duration_s: 0.5}}
 design: lhs
 samples: 4
 axes:

@@ -12,8 +12,8 @@ from conftest import demo_sweep_text, write
 # noise and losses on the feedback link: the derived seeds must reach every run
 NOISY = demo_sweep_text(periods="[0.002, 0.005]", latencies="[0.01]", extra="""
 replicates: 2
-""").replace("  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
-             "  postprocess: cosim.sweep.demo_metrics:servo_summary\n"
+""").replace("  postprocess: cosim.demo.metrics:servo_summary\n",
+             "  postprocess: cosim.demo.metrics:servo_summary\n"
              "  links.feedback.noise_std: 0.0005\n  links.feedback.loss_probability: 0.2\n"
              "  duration_s: 1.0\n")
 

@@ -18,8 +18,8 @@ from cosim.sweep import run_sweep
 from conftest import demo_sweep_text, write
 
 SWEEP = demo_sweep_text(periods="[0.002, 0.005, 0.01]", latencies="[0.0, 0.01, 0.02, 0.04]").replace(
-    "  postprocess: cosim.sweep.demo_metrics:servo_summary\n",
-    "  postprocess: cosim.sweep.demo_metrics:servo_summary\n  duration_s: 3.0\n")
+    "  postprocess: cosim.demo.metrics:servo_summary\n",
+    "  postprocess: cosim.demo.metrics:servo_summary\n  duration_s: 3.0\n")
 
 COMPARED = ["run_index", "period_s", "latency_s", "seed", "final_error_m", "overshoot", "stable", "success",
             "status", "key"]

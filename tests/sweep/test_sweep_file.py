@@ -22,7 +22,7 @@ def test_grid_crosses_axes_and_links_keys_and_derives_seeds(demo_sweep):
     assert plans[3].overrides["components.controller.options.sample_period_s"] == 0.01
     assert [p.seed for p in plans] == [derived_seed(3, i) for i in range(6)]
     assert len({p.seed for p in plans}) == 6
-    assert base["postprocess"] == "cosim.sweep.demo_metrics:servo_summary"
+    assert base["postprocess"] == "cosim.demo.metrics:servo_summary"
 
 
 def test_latin_hypercube_puts_one_sample_in_each_stratum(tmp_path):
@@ -91,9 +91,9 @@ BAD = [
                                                   "metrics: {x: \"__import__('os')\"}"), "metrics", "may be called"),
     ("unknown map axis", GOOD.replace("x: latency_s", "x: delay_s"), "map.x", "not an axis"),
     ("missing base", GOOD.replace(f"base: {DEMO_SERVO}", "base: nowhere.yaml"), "base", "file not found"),
-    ("prediction that does not load", GOOD.replace("demo_prediction:servo_stability", "demo_prediction:nothing"),
+    ("prediction that does not load", GOOD.replace("prediction:servo_stability", "prediction:nothing"),
      "prediction.function", "cannot load"),
-    ("post-processing that does not load", GOOD.replace("demo_metrics:servo_summary", "demo_metrics:nothing"),
+    ("post-processing that does not load", GOOD.replace("metrics:servo_summary", "metrics:nothing"),
      "set.postprocess", "cannot load"),
     ("axis named like a column", GOOD.replace("  latency_s:\n", "  status:\n"), "axes", "reserved"),
 ]

@@ -1,7 +1,7 @@
 """Step-response metrics, and the demo servo's post-processing hook built on them.
 
 :func:`step_response_metrics` knows nothing of the model; :func:`servo_summary` is the
-``postprocess`` hook of the demo servo sweep (``cosim.sweep.demo_metrics:servo_summary``).
+``postprocess`` hook of the demo servo sweep (``cosim.demo.metrics:servo_summary``).
 """
 
 from __future__ import annotations
