@@ -27,8 +27,8 @@ from components.body.ports import INPUTS, OUTPUTS, PARAMETERS
 #: Read from the FMU's resources: the structural options chosen at build time.
 OPTIONS_FILE = "body_fmu_options.json"
 _SLAVE_MODULE = "sts_body"
-_SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "exudyn_model.py", "ports.py", "output_function.py",
-            "plant.py", "actuators.py", "data/anderson2007_table3.csv")
+_SOURCES = ("__init__.py", "anthropometrics.py", "kinematics.py", "contact.py", "exudyn_model.py", "ports.py",
+            "output_function.py", "plant.py", "actuators.py", "data/anderson2007_table3.csv")
 _OPTION_NAMES = ("foot_model", "integrator", "internal_step_s", "table", "actuator")
 
 

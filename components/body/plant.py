@@ -32,7 +32,8 @@ import numpy as np
 
 from components.body.actuators import TorqueGenerators
 from components.body.anthropometrics import BodyParameters, knee_height_m, seated_posture, seated_posture_from_feet
-from components.body.exudyn_model import ContactSettings, ExudynBody, with_gravity
+from components.body.contact import ContactSettings, contact_settings
+from components.body.exudyn_model import ExudynBody, with_gravity
 from components.body.output_function import LOADED_FRACTION as _LOADED_FRACTION
 from components.body.output_function import OutputFunction
 from components.body.ports import OUTPUT_NAMES, PARAMETER_DEFAULTS, PARAMETERS
@@ -147,17 +148,7 @@ class BodyPlant:
         values = self.parameters = resolve_parameters(parameters)
         self.params = params = subject_of(values, table)
         values["seat_height_m"] = resolved_seat_height_m(params, values)
-        settings = ContactSettings(
-            seat_height_m=values["seat_height_m"], seat_contact=values["seat_contact"],
-            friction_coefficient=values["friction_coefficient"], seat_stiffness_n_m=values["seat_stiffness_n_m"],
-            seat_restitution=values["seat_restitution"],
-            ground_friction_coefficient=values["ground_friction_coefficient"],
-            ground_stiffness_n_m=values["ground_stiffness_n_m"], ground_restitution=values["ground_restitution"],
-            impact_velocity_m_s=values["impact_velocity_m_s"], friction_velocity_m_s=values["friction_velocity_m_s"],
-            ground_friction_velocity_m_s=values["ground_friction_velocity_m_s"],
-            joint_limits=values["joint_limits"], knee_min_rad=values["knee_min_rad"], hip_max_rad=values["hip_max_rad"],
-            limit_stiffness_nm_rad=values["limit_stiffness_nm_rad"],
-            limit_damping_nms_rad=values["limit_damping_nms_rad"])
+        settings = contact_settings(values)
         if internal_step_s is None:
             internal_step_s = 1e-3 if foot_model == "welded" else 2.5e-4
         self.body = ExudynBody(params, settings, foot_model, integrator, internal_step_s)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from components.body.anthropometrics import BodyParameters, seat_contact_point
-from components.body.exudyn_model import ContactSettings, ExudynBody
+from components.body.contact import ContactSettings
+from components.body.exudyn_model import ExudynBody
 
 symbolic = pytest.importorskip("components.body.symbolic")
 

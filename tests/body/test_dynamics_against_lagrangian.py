@@ -5,7 +5,8 @@ import pytest
 from reference_lagrangian import reference
 
 from components.body.anthropometrics import BodyParameters
-from components.body.exudyn_model import ContactSettings, ExudynBody
+from components.body.contact import ContactSettings
+from components.body.exudyn_model import ExudynBody
 
 FREE = ContactSettings(seat_contact=False, joint_limits=False)
 

@@ -6,7 +6,8 @@ from drive import column, make_body, run
 from reference_lagrangian import reference
 
 from components.body.anthropometrics import BodyParameters
-from components.body.exudyn_model import ContactSettings, ExudynBody
+from components.body.contact import ContactSettings
+from components.body.exudyn_model import ExudynBody
 
 
 @pytest.mark.parametrize("foot_model, integrator", [("welded", "rk4"), ("contact", "rk4"),
