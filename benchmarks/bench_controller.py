@@ -13,7 +13,7 @@ CasADi-generated code as the FMU calls it:
   controller does from sample to sample.
 
 The QPs are those of a real closed loop: the default law on the symbolic body with a
-spring-damper seat (the controller tests' loop, ``tests/controller/controller_closed_loop.py``)
+spring-damper seat (the controller tests' loop, ``components/controller/closed_loop.py``)
 through seat-off, every sample regenerated with ``QpLaw.problem`` from the recorded joint
 state, time and law memory and solved in sequence. Each QP is solved ``REPEATS`` times in a
 row (same input working set, so the same work), ``ROUNDS`` times over, by each method in turn;
@@ -43,14 +43,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "controller"))
 
 from components.body.anthropometrics import seated_posture  # noqa: E402
+from components.controller.closed_loop import simulate  # noqa: E402
 from components.controller.parameters import default_vector  # noqa: E402
 from components.controller.qp_controller import (  # noqa: E402
     MEMORY_OFFSET, _solver, build_qp_controller, controller_body, hot_daqp, hot_daqp_source, make_step)
 from components.controller.qp_law import MEMORY, QpLaw  # noqa: E402
-from controller_closed_loop import simulate  # noqa: E402
 from cosim.fmus.benchmark import call_overhead_microseconds  # noqa: E402
 from cosim.fmus.builder import COMPILE_FLAGS, casadi_dir  # noqa: E402
 

@@ -9,7 +9,7 @@ from components.body.anthropometrics import seated_posture
 from components.controller.parameters import PARAMETER_INDEX, VARIANT_PAPER
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS
 
-from controller_closed_loop import rise_metrics, simulate
+from components.controller.closed_loop import rise_metrics, simulate
 
 OUT = {port.name: 3 + i for i, port in enumerate(DIAGNOSTIC_OUTPUTS)}
 #: Knee flexion of the rising tests (rad): feet placed behind the knees, as people do before

@@ -17,7 +17,7 @@ from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES
 from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
-from controller_closed_loop import plant_step
+from components.controller.closed_loop import plant_step
 
 SAMPLE_PERIOD_S = 1e-3
 FEET_BACK_KNEE_RAD = 1.95

@@ -15,7 +15,7 @@ from cosim.component import ComponentError
 from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
-from controller_closed_loop import rise_metrics, simulate
+from components.controller.closed_loop import rise_metrics, simulate
 
 SAMPLE_PERIOD_S = 1e-3
 

@@ -12,7 +12,7 @@ from cosim.component import ComponentError
 from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
-from controller_closed_loop import plant_step
+from components.controller.closed_loop import plant_step
 
 SAMPLE_PERIOD_S = 1e-3
 #: Feet behind the knees (rad), as in the scenarios: from there the default law releases the

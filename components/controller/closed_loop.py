@@ -1,6 +1,7 @@
 """Closed-loop check of a controller step on the symbolic body with a spring-damper seat.
 
-A test helper, not the plant of the project: the feet are welded, the seat is a penalty contact
+The loop the controller's tests and its benchmark close around a controller step, not the
+plant of the project: the feet are welded, the seat is a penalty contact
 (normal spring-damper, tangential stick spring limited by Coulomb friction) and the equations
 of motion are integrated with fixed-step RK4 between controller samples (zero-order hold).
 """
