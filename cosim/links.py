@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plan import steps_of
+from .timegrid import steps_of
 
 
 @dataclass(frozen=True)

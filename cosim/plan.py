@@ -8,19 +8,18 @@ impairments), the gathers of the ideal links, the recorded columns and the time 
 is built once, needs no component to be set up, and is what both stepping loops (the Python
 one of :mod:`cosim.master` and the compiled one of :mod:`cosim.kernel`) execute, and what
 ``cosim info``, ``run.json`` and the feedback-loop report describe. A link's latency is
-turned into steps in one place, :func:`link_steps`, which prediction hooks call too.
+turned into steps in one place (:func:`cosim.timegrid.steps_of`, here and in
+:func:`link_steps`, which prediction hooks call).
 """
 
 from __future__ import annotations
 
-import math
-import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .timegrid import TimeGrid
+from .timegrid import TimeGrid, steps_of
 
 if TYPE_CHECKING:
     from .component import Component
@@ -31,18 +30,6 @@ def _frozen(values, dtype=np.int64) -> np.ndarray:
     array = np.ascontiguousarray(np.asarray(values, dtype=dtype).reshape(-1))
     array.setflags(write=False)
     return array
-
-
-def steps_of(seconds: float, step_s: float, key: str, warn: bool = True) -> int:
-    """Seconds → whole base steps; a value off the grid is rounded to the nearest step (with a warning)."""
-    ratio = seconds / step_s
-    steps = int(round(ratio))
-    if warn and not math.isclose(ratio, steps, rel_tol=1e-9, abs_tol=1e-9):
-        warnings.warn(
-            f"{key}: {seconds} s is not a multiple of step_s={step_s} s; using {steps * step_s:.9g} s",
-            stacklevel=3,
-        )
-    return steps
 
 
 def _component_of(text: Any) -> str:

@@ -16,6 +16,9 @@ nanoseconds (libcosim), so the same FMUs see the same calls. Any other start or 
 
 from __future__ import annotations
 
+import math
+import warnings
+
 NS_PER_S = 1_000_000_000
 
 
@@ -61,3 +64,15 @@ class TimeGrid:
         point (Sterbenz: the difference of two doubles within a factor of two is exact).
         """
         return self.time(n + k) - self.time(n)
+
+
+def steps_of(seconds: float, step_s: float, key: str, warn: bool = True) -> int:
+    """Seconds → whole base steps; a value off the grid is rounded to the nearest step (with a warning)."""
+    ratio = seconds / step_s
+    steps = int(round(ratio))
+    if warn and not math.isclose(ratio, steps, rel_tol=1e-9, abs_tol=1e-9):
+        warnings.warn(
+            f"{key}: {seconds} s is not a multiple of step_s={step_s} s; using {steps * step_s:.9g} s",
+            stacklevel=3,
+        )
+    return steps
