@@ -131,5 +131,12 @@ class Component(ABC):
         return None
 
     def fingerprint(self) -> str:
-        """A stable hash of what defines this component (FMU file hash, model version)."""
-        return ""
+        """A stable hash of what defines this component.
+
+        By default the sources of the whole package its class lives in (``native:`` and the
+        hash of :func:`cosim.sources.native_fingerprint`, the same identity the sweep keys
+        use); an FMU returns its file's SHA-256.
+        """
+        from .sources import native_fingerprint
+
+        return native_fingerprint(type(self))

@@ -6,7 +6,6 @@ settings are parameters applied in :meth:`BodyComponent.setup`, as an FMU would 
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Mapping, Sequence
 
@@ -15,10 +14,6 @@ import numpy as np
 from components.body.plant import BodyPlant
 from components.body.ports import DEVICE_INPUTS, INPUTS, OUTPUTS, PARAMETERS
 from cosim.component import Component, ComponentError, Variable
-
-#: Bump when the model's equations or outputs change (2: outputs from one compiled function,
-#: equal to those of version 1 to rounding).
-MODEL_VERSION = "2"
 
 
 class BodyComponent(Component):
@@ -50,7 +45,7 @@ class BodyComponent(Component):
     def __init__(self, foot_model: str = "welded", integrator: str = "rk4", internal_step_s: float | None = None,
                  table: str = "de_leva", actuator: str = "ideal"):
         self.options = dict(foot_model=foot_model, integrator=integrator, internal_step_s=internal_step_s, table=table)
-        if actuator != "ideal":  # the default leaves the fingerprint of existing runs as it was
+        if actuator != "ideal":  # the default passes no actuator option, as before it existed
             self.options["actuator"] = actuator
         variables = [Variable(n, "input", unit=u, start=0.0, description=d) for n, u, d in (*INPUTS, *DEVICE_INPUTS)]
         variables += [Variable(n, "output", unit=u, start=0.0, description=d) for n, u, d in OUTPUTS]
@@ -132,7 +127,3 @@ class BodyComponent(Component):
 
     def terminate(self) -> None:
         self.plant = None
-
-    def fingerprint(self) -> str:
-        text = f"body v{MODEL_VERSION} {sorted(self.options.items())!r}"
-        return hashlib.sha256(text.encode()).hexdigest()[:16]

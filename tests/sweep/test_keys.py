@@ -53,3 +53,13 @@ def test_editing_a_body_module_changes_the_native_fingerprint(tmp_path):
         assert _body_fingerprint(copy, sweep) != before, f"editing {name} left the key unchanged"
         source.write_bytes(original)
     assert _body_fingerprint(copy, sweep) == before
+
+
+def test_a_run_and_the_sweep_key_name_a_native_component_alike():
+    """run.json's fingerprint of the body is the one its sweep key is made of (one identity, computed once)."""
+    from cosim.sources import native_class
+    from cosim.sweep.resolve import Fingerprints
+
+    body = native_class("body")()
+    from_sweep = Fingerprints(ROOT / "scenarios", "keys").of("body", {"native": "body"})
+    assert body.fingerprint() == from_sweep and from_sweep.startswith("native:")
