@@ -58,19 +58,20 @@ class Recording(Observer):
     """
 
     def __init__(self, plan: Plan, inputs: np.ndarray, published: np.ndarray, path: Path | None = None):
-        record = plan.record
-        self.plan = record
+        self.record = record = plan.record
         self.recorder = Recorder(list(record.names), record.rows, path)
         self._inputs, self._published = inputs, published
         self._row = np.zeros(len(record.names))
 
     def step_started(self, n: int, t: float) -> None:
-        if n % self.plan.every == 0:
-            self._row[self.plan.out_cols] = self._published[self.plan.out_idx]
+        record = self.record
+        if n % record.every == 0:
+            self._row[record.out_cols] = self._published[record.out_idx]
 
     def step_complete(self, n: int, t: float) -> None:
-        if n % self.plan.every == 0:
-            self._row[self.plan.in_cols] = self._inputs[self.plan.in_idx]
+        record = self.record
+        if n % record.every == 0:
+            self._row[record.in_cols] = self._inputs[record.in_idx]
             self.recorder.record(t, self._row)
 
 

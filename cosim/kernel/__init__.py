@@ -25,6 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..component import ComponentError
+from ..errors import RunError
+from ..stepping import check_finite, find_non_finite
+
 SOURCE = Path(__file__).with_name("kernel.c")
 # -ffp-contract=off: no fused multiply-add, so t0 + n * h rounds as in Python
 FLAGS = ("-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-ffp-contract=off", "-std=c99")
@@ -354,10 +358,6 @@ class KernelStepper:
             observer.profiled(seconds)
 
     def _chunk(self, first: int, end: int) -> None:
-        from ..component import ComponentError
-        from ..errors import RunError
-        from ..stepping import check_finite, find_non_finite
-
         kernel, plan, resume = self.kernel, self.plan, -1
         while first <= end:
             code = kernel.run(first, end, resume)
