@@ -59,18 +59,19 @@ class Recording(Observer):
 
     def __init__(self, plan: Plan, inputs: np.ndarray, published: np.ndarray, path: Path | None = None):
         self.record = record = plan.record
+        self._period = record.every
         self.recorder = Recorder(list(record.names), record.rows, path)
         self._inputs, self._published = inputs, published
         self._row = np.zeros(len(record.names))
 
     def step_started(self, n: int, t: float) -> None:
-        record = self.record
-        if n % record.every == 0:
+        if n % self._period == 0:
+            record = self.record
             self._row[record.out_cols] = self._published[record.out_idx]
 
     def step_complete(self, n: int, t: float) -> None:
-        record = self.record
-        if n % record.every == 0:
+        if n % self._period == 0:
+            record = self.record
             self._row[record.in_cols] = self._inputs[record.in_idx]
             self.recorder.record(t, self._row)
 

@@ -100,6 +100,7 @@ class Exchange:
     def __init__(self, plan: Plan, buffers: Buffers):
         self.inputs, self.published = buffers.inputs, buffers.published
         self.src, self.dst = plan.gather_src, plan.gather_dst
+        self.gathering = len(self.src) > 0
         self.gathers = [(slot.gather_src, slot.gather_dst) for slot in plan.slots]
         self.manipulators = []
         for slot in plan.slots:
@@ -114,7 +115,7 @@ class Exchange:
     def all(self, n: int) -> None:
         """Every link (Jacobi): one gather, then each manipulated link."""
         inputs, published = self.inputs, self.published
-        if len(self.src):
+        if self.gathering:
             inputs[self.dst] = published[self.src]
         for link, src, dst in self.every_manipulator:
             inputs[dst] = link.transfer(n, published[src])
@@ -169,27 +170,28 @@ class PythonStepper:
                 pending_step[slot.index] = -1
 
     def _jacobi(self) -> None:
-        plan, b, calls, exchange = self.plan, self.buffers, self.calls, self.exchange
-        single_rate, total, time_of = plan.single_rate, plan.total_steps, plan.grid.time
-        pending_step = [-1] * len(plan.slots)
+        plan, b, calls, exchange = self.plan, self.buffers, self.calls, self.exchange.all
+        single_rate, total, time_of, slots = plan.single_rate, plan.total_steps, plan.grid.time, plan.slots
+        on_start, on_complete, scratch = self.started, self.complete, b.scratch
+        pending_step = [-1] * len(slots)
         for n in range(total + 1):
             t = time_of(n)
             if n:
                 self._publish(n, pending_step)
-            for started in self.started:
+            for started in on_start:
                 started(n, t)
-            exchange.all(n)
+            exchange(n)
             if n != total:
-                for slot in plan.slots:
+                for slot in slots:
                     if n % slot.period_steps:
                         continue
                     calls[slot.index](n, t)
                     if not single_rate:
                         b.pending[slot.outputs] = b.scratch[slot.outputs]
                         pending_step[slot.index] = n + slot.period_steps
-                if not math.isfinite(b.scratch.sum()):
-                    find_non_finite(plan, b.scratch, t)
-            for complete in self.complete:
+                if not math.isfinite(scratch.sum()):
+                    find_non_finite(plan, scratch, t)
+            for complete in on_complete:
                 complete(n, t)
 
     def _gauss_seidel(self) -> None:
