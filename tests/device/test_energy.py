@@ -13,6 +13,12 @@ from drive import column, make_body  # noqa: E402
 MASS_KG, HEIGHT_M = 92.0, 1.93
 
 
+def absolute_rate(chain, body: int, dz: np.ndarray) -> float:
+    """Absolute angular velocity of ``body``: the sum of the relative rates from the ground up
+    (a floating foot's pitch is coordinate 2, the joints follow)."""
+    return float(dz[2] + dz[3:3 + body].sum()) if chain.floating_foot else float(dz[:body + 1].sum())
+
+
 def test_human_and_device_work_is_the_change_of_mechanical_energy_plus_contact_work(actuator_fmu, controller_fmu,
                                                                                   open_slave):
     """Two seconds of a rise on contact feet with the torque generators under the PD baseline (fed the shank
@@ -50,7 +56,7 @@ def test_human_and_device_work_is_the_change_of_mechanical_energy_plus_contact_w
         for c in contacts:
             force, point = exudyn_body.contact_force(c.name)
             centre, centre_velocity, _ = chain.point(c.centre, z, dz)
-            omega = chain.angle_jacobian(c.centre.body) @ dz
+            omega = absolute_rate(chain, c.centre.body, dz)
             r = np.asarray(point) - np.asarray(centre)[:2]
             total += force @ (np.asarray(centre_velocity)[:2] + omega * np.array([-r[1], r[0]]))
         return total
