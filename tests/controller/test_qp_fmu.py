@@ -9,10 +9,10 @@ from components.body.anthropometrics import seated_posture
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
 from components.controller.qp_controller import DIAGNOSTIC_OUTPUTS, STATES, build_qp_controller, qp_controller_spec
 from cosim.component import ComponentError
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
-from controller_closed_loop import plant_step
+from components.controller.closed_loop import plant_step
 
 SAMPLE_PERIOD_S = 1e-3
 #: Feet behind the knees (rad), as in the scenarios: from there the default law releases the
