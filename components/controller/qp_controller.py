@@ -43,6 +43,7 @@ from components.controller.parameters import (
     ACTIVATION_STATES, PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks,
     parameter_ports, validity_code)
 from components.controller.ports import JOINT_STATE_INPUTS, TORQUE_OUTPUTS
+from components.controller.predictor import StatePredictor
 from components.controller.qp_law import MEMORY, N_ROWS, N_VARIABLES, QpLaw
 from components.controller.references import minimum_jerk
 from cosim.fmus.spec import FmuSpec, Port
@@ -176,7 +177,8 @@ def _solver(law: QpLaw, name: str, options: dict | None):
     return ca.conic("qp_solver", name, sparsity, opts)
 
 
-def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | None = None) -> ca.Function:
+def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | None = None,
+              predictor: StatePredictor | None = None) -> ca.Function:
     """The controller step ``(x, u, p, t) -> (x_next, y)``.
 
     Parameters
@@ -187,6 +189,10 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
         ``daqp``: hot-started daqp (:func:`hot_daqp`); the others: CasADi conic plugins.
     solver_options : dict, optional
         Extra plugin options (conic plugins only).
+    predictor : StatePredictor, optional
+        Latency compensation (:mod:`components.controller.predictor`): the law plans on the
+        state predicted from the measurement; its command history follows :data:`STATES` in
+        ``x`` and its parameter ``latency_compensation_s`` follows the law's in ``p``.
 
     Returns
     -------
@@ -198,9 +204,11 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     if solver not in SOLVERS:
         raise ValueError(f"unknown QP solver {solver!r} (known: {', '.join(SOLVERS)})")
     law = QpLaw(body)
-    x = ca.MX.sym("x", len(STATES))
+    table = QP_PARAMETERS + ((predictor.parameter,) if predictor else ())
+    x_all = ca.MX.sym("x", len(STATES) + (len(predictor.states) if predictor else 0))
     u = ca.MX.sym("u", 6)
-    p = ca.MX.sym("p", len(QP_PARAMETERS))
+    p_all = ca.MX.sym("p", len(table))
+    x, p = (x_all[0:len(STATES)], p_all[0:len(QP_PARAMETERS)]) if predictor else (x_all, p_all)
     t = ca.MX.sym("t")
     # A non-finite measurement is not propagated: the law runs on zeros and its result is
     # discarded (status 2), so that no output ever becomes NaN.
@@ -209,6 +217,10 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     q, dq = u_safe[0:3], u_safe[3:6]
     tau_last, failures = x[0:3], x[3]
     first = x[4] < 0.5
+    if predictor:
+        # Before the first sample the body was held at rest: the holding torques fill the history.
+        history = ca.if_else(first, predictor.history_at_start(_holding_torque(body, q)), x_all[len(STATES):])
+        q, dq = predictor.state(q, dq, history, p_all[len(QP_PARAMETERS)])
     start = ca.if_else(first, t, x[5])
     memory = x[MEMORY_OFFSET:MEMORY_OFFSET + len(MEMORY)]
     seated = memory[0]
@@ -238,7 +250,7 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     # Infinite bounds give −inf violations; NaN makes every comparison false.
     feasible = ca.mmin(ca.if_else(violation <= allowed, 1, 0)) > 0.5
     finite = ca.mmin(ca.if_else(ca.fabs(z) < _FINITE, 1, 0)) > 0.5
-    code = validity_code(p)
+    code = validity_code(p_all, table) if predictor else validity_code(p)
     ok = ca.logic_and(ca.logic_and(feasible, finite), inputs_ok)
     status = ca.if_else(inputs_ok, ca.if_else(ok, 0, 1), 2)
 
@@ -247,9 +259,7 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     # seat (the smallest such), blended into the QP's. A body started at rest is held by those
     # (its seat friction is zero at rest), while the QP's seated plan leans on seat friction:
     # without the blend its first torque is a step that jolts the body at t = 0.
-    gravity = body.G(q)
-    seat_normal = body.points["seat"].jacobian(q)[1, :].T
-    holding = -gravity - seat_normal * (-(seat_normal.T @ gravity) / (seat_normal.T @ seat_normal))
+    holding = _holding_torque(body, q)
     blend_s = p[PARAMETER_INDEX["start_blend_s"]]
     holding_share = ca.if_else(blend_s > 0, minimum_jerk(time_s, 1.0, 0.0, ca.fmax(blend_s, 1e-9))[0], 0.0)
     tau_new = holding_share * holding + (1 - holding_share) * tau_new
@@ -277,6 +287,8 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
     )
     x_next = ca.vertcat(tau, failures + ca.if_else(ok, 0, 1), 1.0, start, memory_next,
                         activation_next, t, ca.if_else(ok, working_set, 0.0))
+    if predictor:
+        x_next = ca.vertcat(x_next, predictor.history_next(history, tau, seated))
 
     active = ca.sum1(ca.if_else(ca.fabs(sol["lam_a"]) > ACTIVE_MULTIPLIER, 1, 0)) + \
         ca.sum1(ca.if_else(ca.fabs(sol["lam_x"]) > ACTIVE_MULTIPLIER, 1, 0))
@@ -292,7 +304,14 @@ def make_step(body: SymbolicBody, solver: str = "daqp", solver_options: dict | N
         momentum_error, head_error, cop_x, xi, seat_active, time_s, code, ca.if_else(code > 0, float("nan"), 0.0),
         momentum_reference, head_reference,
     )
-    return ca.Function("qp_controller_step", [x, u, p, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
+    return ca.Function("qp_controller_step", [x_all, u, p_all, t], [x_next, y], ["x", "u", "p", "t"], ["x_next", "y"])
+
+
+def _holding_torque(body: SymbolicBody, q):
+    """Torques that hold posture ``q`` at rest with a seat force normal to the seat (the smallest such)."""
+    gravity = body.G(q)
+    seat_normal = body.points["seat"].jacobian(q)[1, :].T
+    return -gravity - seat_normal * (-(seat_normal.T @ gravity) / (seat_normal.T @ seat_normal))
 
 
 def _actuator_request(body: SymbolicBody, tau, q, dq, x, p, t, first):
@@ -327,7 +346,7 @@ def controller_body(mass_kg: float = 75.0, height_m: float = 1.75, table: str = 
 def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
                        body: BodyParameters | None = None, solver: str = "daqp",
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
-                       model_name: str = "qp_controller") -> FmuSpec:
+                       model_name: str = "qp_controller", max_latency_compensation_s: float = 0.0) -> FmuSpec:
     """The :class:`FmuSpec` of the QP controller.
 
     Parameters
@@ -344,27 +363,41 @@ def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str
         Build-time defaults of the tunable parameters (names of ``QP_PARAMETERS``). The head
         target defaults to the model's standing head height and the torque limits to
         ``TORQUE_LIMIT_PER_KG`` times its mass.
+    max_latency_compensation_s : float
+        0 (default): no state predictor, the plain QP. Above 0: the QP with the latency
+        compensation of :mod:`components.controller.predictor`, for estimates
+        (``latency_compensation_s``, default 0 = off) up to this; the step is then built for
+        ``sample_period_s`` (the FMU refuses another period).
     """
     model = controller_body(mass_kg, height_m, table, body)
     defaults = {"head_target_height_m": float(model.position("head", [0.0, 0.0, 0.0])[1])}
     defaults.update({name: per_kg * model.total_mass_kg for name, per_kg in TORQUE_LIMIT_PER_KG.items()})
     defaults.update(parameters or {})
+    predictor = None
+    table_extra: tuple = ()
+    if max_latency_compensation_s:
+        predictor = StatePredictor(model, sample_period_s, max_latency_compensation_s)
+        table_extra = (predictor.parameter,)
+        estimate = defaults.pop(predictor.parameter.name, predictor.parameter.default)
+        check_defaults({predictor.parameter.name: float(estimate)}, table_extra)
     check_defaults(defaults)
     libraries = ("daqpstat",) if solver in ("daqp", "daqp_conic") else ()
     c_sources = (("daqp_hot.c", hot_daqp_source()),) if solver == "daqp" else ()
     return FmuSpec(
         model_name=model_name,
-        step=make_step(model, solver),
+        step=make_step(model, solver, predictor=predictor),
         inputs=JOINT_STATE_INPUTS,
         outputs=TORQUE_OUTPUTS + DIAGNOSTIC_OUTPUTS,
-        parameters=parameter_ports(defaults),
-        states=STATES,
+        parameters=parameter_ports(defaults) + tuple(rule.port(estimate) for rule in table_extra),
+        states=STATES + (predictor.states if predictor else ()),
         sample_period_s=sample_period_s,
         static_libraries=libraries,
         c_sources=c_sources,
-        parameter_checks=parameter_checks(QP_PARAMETERS),
+        parameter_checks=parameter_checks(QP_PARAMETERS + table_extra),
+        sample_period_fixed=predictor is not None,
         description=(f"Hierarchical QP sit-to-stand controller ({solver}), internal model "
-                     f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"),
+                     f"{model.params.mass_kg:g} kg, {model.params.height_m:g} m"
+                     + (f", state predictor for latencies up to {max_latency_compensation_s:g} s" if predictor else "")),
     )
 
 
