@@ -135,6 +135,7 @@ class StatePredictor:
         self.dynamics = contact_dynamics(body)
         self.hold = self._hold_function()
         self.predict = self._predict_function()
+        self._jacobians = None
 
     def _hold_function(self) -> ca.Function:
         """``(q, dq, tau, seated, dt) -> (q, dq)`` after ``dt`` under a held command (RK4)."""
@@ -198,3 +199,23 @@ class StatePredictor:
     def history_next(self, history, tau, seated):
         """The history after this sample sent ``tau`` planned with the seat mode ``seated``."""
         return ca.vertcat(tau, seated, history[0:4 * (self.length - 1)])
+
+    def linearisation(self, latency_s: float) -> tuple:
+        """Jacobians of the prediction about upright standing at rest with zero commands.
+
+        Returns ``(phi, gamma)``: ``phi`` (6, 6) of the predicted ``(q, q̇)`` with respect to the
+        measured one and ``gamma`` (6, 3 length) with respect to the history's torques, newest
+        first (seat released). Upright, the body's torque at rest is zero, so this is the
+        predictor's part of the linearised standing loop.
+        """
+        import numpy as np
+
+        if self._jacobians is None:
+            state, latency = ca.MX.sym("state", 6), ca.MX.sym("latency_s")
+            torques = ca.MX.sym("torques", 3 * self.length)
+            history = ca.vertcat(*[ca.vertcat(torques[3 * i:3 * i + 3], 0.0) for i in range(self.length)])
+            predicted = ca.vertcat(*self.predict(state[0:3], state[3:6], history, latency))
+            self._jacobians = ca.Function("predictor_jacobians", [state, torques, latency],
+                                          [ca.jacobian(predicted, state), ca.jacobian(predicted, torques)])
+        phi, gamma = self._jacobians(np.zeros(6), np.zeros(3 * self.length), float(latency_s))
+        return np.array(phi), np.array(gamma)

@@ -84,6 +84,9 @@ class StandingLoop:
         Controller period P (s), a whole number of base steps.
     latency_steps : int
         Feedback plus torque link latency, base steps.
+    history_gain : ndarray (3, 3 n) or None
+        A controller with a memory of its own commands (the QP's state predictor): torque per
+        command sent 1, 2, …, n samples before, ``δτ = gain @ x_measured + Σ_i H_i δτ_{−i}``.
     """
 
     a: np.ndarray
@@ -92,6 +95,7 @@ class StandingLoop:
     step_s: float
     period_s: float
     latency_steps: int
+    history_gain: np.ndarray | None = None
 
     @property
     def period_steps(self) -> int:
@@ -100,7 +104,7 @@ class StandingLoop:
 
     def with_latency(self, latency_steps: int) -> StandingLoop:
         """The same loop with another link latency (base steps)."""
-        return StandingLoop(self.a, self.b, self.gain, self.step_s, self.period_s, int(latency_steps))
+        return replace(self, latency_steps=int(latency_steps))
 
 
 # ------------------------------------------------------------------------------- the plant
@@ -262,23 +266,70 @@ def controller_gain_of(component: dict) -> np.ndarray:
     """Standing gain (3, 6) of a scenario's ``controller`` component (a builtin controller FMU).
 
     The gains do not depend on the sample period (both laws are evaluated per sample), so one
-    evaluation serves every period of a sweep.
+    evaluation serves every period of a sweep. A QP with a state predictor gives the gain of
+    its law alone (on the state it plans on); :func:`compensated_gains` adds the predictor.
     """
     fmu = str(component.get("fmu", ""))
     if not fmu.startswith("builtin:"):
         raise ValueError(f"the standing prediction needs a builtin controller FMU (got {fmu!r})")
-    identity = json.dumps({"fmu": fmu, "options": component.get("options") or {},
-                           "parameters": component.get("parameters") or {}}, sort_keys=True)
+    options = {k: v for k, v in (component.get("options") or {}).items() if k != PREDICTOR_OPTION}
+    parameters = {k: v for k, v in (component.get("parameters") or {}).items() if k != PREDICTOR_PARAMETER}
+    identity = json.dumps({"fmu": fmu, "options": options, "parameters": parameters}, sort_keys=True)
     return _gain_of(identity)
+
+
+#: The QP controller's build option and parameter of its state predictor.
+PREDICTOR_OPTION = "max_latency_compensation_s"
+PREDICTOR_PARAMETER = "latency_compensation_s"
+
+
+@lru_cache(maxsize=16)
+def _predictor(mass_kg: float, height_m: float, table: str, period_s: float, max_latency_s: float):
+    from components.controller.predictor import StatePredictor
+    from components.controller.qp_controller import controller_body
+
+    return StatePredictor(controller_body(mass_kg, height_m, table), period_s, max_latency_s)
+
+
+def latency_estimate(component: dict) -> float:
+    """The latency a controller component compensates (s): 0 without a state predictor."""
+    if not float((component.get("options") or {}).get(PREDICTOR_OPTION) or 0.0):
+        return 0.0
+    return float((component.get("parameters") or {}).get(PREDICTOR_PARAMETER) or 0.0)
+
+
+def compensated_gains(component: dict, estimate_s: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Standing gains ``(gain, history_gain)`` of a controller component, its predictor included.
+
+    The law plans on the predicted state ``x̂ = Φ x + Σ Γ_i τ_{−i}`` (the predictor's Jacobians
+    about standing, :meth:`StatePredictor.linearisation`), so by the chain rule its torque is
+    ``K Φ x + Σ K Γ_i τ_{−i}`` with K the law's own gain. ``estimate_s`` overrides the
+    component's ``latency_compensation_s``. Without a predictor (or an estimate of 0) the
+    history gain is None.
+    """
+    gain = controller_gain_of(component)
+    estimate = latency_estimate(component) if estimate_s is None else float(estimate_s)
+    options = component.get("options") or {}
+    if estimate <= 0 or not float(options.get(PREDICTOR_OPTION) or 0.0):
+        return gain, None
+    predictor = _predictor(float(options.get("mass_kg", 75.0)), float(options.get("height_m", 1.75)),
+                           str(options.get("table", "de_leva")), float(options.get("sample_period_s", 1e-3)),
+                           float(options[PREDICTOR_OPTION]))
+    phi, gamma = predictor.linearisation(estimate)
+    history_gain = gain @ gamma
+    # commands older than the prediction's horizon have no effect: keep the loop's map small
+    used = np.nonzero(np.any(history_gain.reshape(3, -1, 3) != 0, axis=(0, 2)))[0]
+    return gain @ phi, history_gain[:, :3 * (int(used[-1]) + 1 if used.size else 1)]
 
 
 # ------------------------------------------------------------------------------ the loop
 
-def standing_loop(scenario: dict, knee_stop: bool = False) -> StandingLoop:
+def standing_loop(scenario: dict, knee_stop: bool = False, estimate_s: float | None = None) -> StandingLoop:
     """The linearised standing loop of a resolved sit-to-stand scenario.
 
     Uses components ``body`` and ``controller`` and the links from body to controller
-    (feedback) and back (torques); ``knee_stop`` as in :func:`body_plant`.
+    (feedback) and back (torques); ``knee_stop`` as in :func:`body_plant`; ``estimate_s``
+    overrides the latency a predictive controller compensates.
     """
     components = scenario["components"]
     a, b = body_plant(components["body"], knee_stop)
@@ -292,9 +343,9 @@ def standing_loop(scenario: dict, knee_stop: bool = False) -> StandingLoop:
         back = all(str(s).startswith("controller.") for s in sources) and all(str(t).startswith("body.") for t in targets)
         if forward or back:
             latency += float(link.get("latency_s") or 0.0)
-    return StandingLoop(a=a, b=b, gain=controller_gain_of(controller), step_s=step,
-                        period_s=float(controller.get("period_s") or step),
-                        latency_steps=int(round(latency / step)))
+    gain, history_gain = compensated_gains(controller, estimate_s)
+    return StandingLoop(a=a, b=b, gain=gain, step_s=step, period_s=float(controller.get("period_s") or step),
+                        latency_steps=int(round(latency / step)), history_gain=history_gain)
 
 
 def _discrete(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -306,9 +357,11 @@ def _discrete(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
 def period_map(loop: StandingLoop) -> np.ndarray:
     """The closed loop's linear map over one controller period.
 
-    State ``(x_m, x_{m−1}, …, x_{m−k}, τ_{m−1}, …, τ_{m−k})`` with x (6,) the sampled plant
+    State ``(x_m, x_{m−1}, …, x_{m−k}, τ_{m−1}, …, τ_{m−j})`` with x (6,) the sampled plant
     state and τ (3,) the torque applied over a period, k the delay in whole periods (plus one
-    for a fractional part). Returns a square ndarray of size ``6 (k + 1) + 3 k``.
+    for a fractional part), j = max(k, n) with n the commands a predictive controller keeps
+    (its torque computed one period before τ_m was sent with τ_{m−1}, …, τ_{m−n} in its
+    history). Returns a square ndarray of size ``6 (k + 1) + 3 j``.
     """
     n = loop.period_steps
     whole, fraction = divmod(n + loop.latency_steps, n)  # delay in periods: whole + fraction/n
@@ -321,40 +374,97 @@ def period_map(loop: StandingLoop) -> np.ndarray:
         phi, gamma = np.eye(6), np.zeros((6, 3))
         k = whole
     nx, nu = 6, 3
-    size = nx * (k + 1) + nu * k
+    remembered = 0 if loop.history_gain is None else loop.history_gain.shape[1] // nu
+    kept = max(k, remembered)
+    size = nx * (k + 1) + nu * kept
     xs = lambda i: slice(nx * i, nx * (i + 1))  # noqa: E731 - x_{m-i}
     us = lambda i: slice(nx * (k + 1) + nu * (i - 1), nx * (k + 1) + nu * i)  # noqa: E731 - tau_{m-i}, i >= 1
     # τ_m = K_c (Φ x_{m−k} + Γ τ_{m−k}): the measured state, k periods old (Γ = 0 without fraction)
     torque = np.zeros((nu, size))
     torque[:, xs(k)] = loop.gain @ phi
     if fraction:
-        torque[:, us(k)] = loop.gain @ gamma
+        torque[:, us(k)] += loop.gain @ gamma
+    for i in range(remembered):  # the commands the controller remembers: τ_{m−1−i}
+        torque[:, us(i + 1)] += loop.history_gain[:, nu * i:nu * (i + 1)]
     out = np.zeros((size, size))
     out[xs(0), xs(0)] = ad
     out[xs(0)] = out[xs(0)] + bd @ torque
     for i in range(1, k + 1):
         out[xs(i), xs(i - 1)] = np.eye(nx)
+    if kept:
+        out[us(1)] = torque
+    for i in range(2, kept + 1):
+        out[us(i), us(i - 1)] = np.eye(nu)
+    return out
+
+
+def reduced_period_map(loop: StandingLoop) -> np.ndarray:
+    """The map of :func:`period_map` on ``(x_m, τ_{m−1}, …, τ_{m−j})`` alone.
+
+    The stored states are functions of the present one and the torques since,
+    ``x_{m−k} = A_d^{−k} (x_m − Σ_{i=1..k} A_d^{i−1} B_d τ_{m−i})`` (A_d = e^{AP} is invertible),
+    so the 6 k delayed states can be left out: the full map's other eigenvalues are zero (the
+    stored states' departures from that relation are shifted out), and both have the same
+    spectral radius (tested). Size ``6 + 3 j`` instead of ``6 (k + 1) + 3 j``: what makes a
+    predictive controller's long history cheap to analyse.
+    """
+    n = loop.period_steps
+    whole, fraction = divmod(n + loop.latency_steps, n)
+    ad, bd = _discrete(loop.a, loop.b, loop.period_s)
+    if fraction:
+        phi, gamma = _discrete(loop.a, loop.b, (n - fraction) * loop.step_s)
+        k = whole + 1
+    else:
+        phi, gamma = np.eye(6), np.zeros((6, 3))
+        k = whole
+    nx, nu = 6, 3
+    remembered = 0 if loop.history_gain is None else loop.history_gain.shape[1] // nu
+    kept = max(k, remembered)
+    size = nx + nu * kept
+    us = lambda i: slice(nx + nu * (i - 1), nx + nu * i)  # noqa: E731 - tau_{m-i}, i >= 1
+    back = np.linalg.matrix_power(np.linalg.inv(ad), k)
+    seen = loop.gain @ phi @ back  # x_{m−k} through x_m and the torques since
+    torque = np.zeros((nu, size))
+    torque[:, :nx] = seen
+    power = np.eye(nx)
+    for i in range(1, k + 1):
+        torque[:, us(i)] -= seen @ power @ bd
+        power = power @ ad
+    if fraction:
+        torque[:, us(k)] += loop.gain @ gamma
+    for i in range(remembered):
+        torque[:, us(i + 1)] += loop.history_gain[:, nu * i:nu * (i + 1)]
+    out = np.zeros((size, size))
+    out[:nx, :nx] = ad
+    out[:nx] += bd @ torque
     out[us(1)] = torque
-    for i in range(2, k + 1):
+    for i in range(2, kept + 1):
         out[us(i), us(i - 1)] = np.eye(nu)
     return out
 
 
 def spectral_radius(loop: StandingLoop) -> float:
-    """Largest closed-loop pole magnitude over one controller period (< 1: stable)."""
-    return float(np.max(np.abs(np.linalg.eigvals(period_map(loop)))))
+    """Largest closed-loop pole magnitude over one controller period (< 1: stable).
+
+    A controller with a command history (a state predictor) uses :func:`reduced_period_map`.
+    """
+    matrix = period_map(loop) if loop.history_gain is None else reduced_period_map(loop)
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
 
 
-def max_stable_latency_steps(loop: StandingLoop, limit_steps: int, coarse_steps: int | None = None) -> int | None:
+def max_stable_latency_steps(loop: StandingLoop, limit_steps: int, coarse_steps: int | None = None,
+                             loop_at=None) -> int | None:
     """Largest link latency (base steps, ≤ ``limit_steps``) below which the loop is stable.
 
     Scans upwards in coarse steps (a whole number of controller periods, about a tenth of
     ``limit_steps`` unless given), then bisects inside the first coarse step found unstable.
     None if even no latency is unstable. A stable window beyond the first unstable latency is
-    not reported (:func:`stability_windows` checks every base step for such).
+    not reported (:func:`stability_windows` checks every base step for such). ``loop_at``
+    (latency steps -> StandingLoop) replaces ``loop.with_latency`` when the controller changes
+    with the latency (a predictor whose estimate follows it).
     """
     def unstable(steps: int) -> bool:
-        return spectral_radius(loop.with_latency(steps)) >= 1.0
+        return spectral_radius(loop_at(steps) if loop_at else loop.with_latency(steps)) >= 1.0
 
     if unstable(0):
         return None
@@ -434,10 +544,34 @@ def standing_stability(grid: pd.DataFrame, period_axis: str, latency_axis: str, 
     rows = []
     for values, group in grid.groupby(others, sort=True):
         row = dict(zip(others, values if isinstance(values, tuple) else (values,)))
+        rule = estimate_rule(group, latency_axis)
         for suffix, engaged in sides.items():
-            loop = standing_loop(group["scenario"].iloc[0], engaged).with_latency(0)
+            first = group["scenario"].iloc[0]
+            loop = standing_loop(first, engaged).with_latency(0)
             limit = max(1, int(round(search_factor * max(largest, loop.period_s) / loop.step_s)))
-            steps = max_stable_latency_steps(loop, limit)
+            loop_at = None
+            if rule is not None:
+                def loop_at(steps, first=first, engaged=engaged, step=loop.step_s):
+                    return standing_loop(first, engaged, rule(steps * step)).with_latency(steps)
+            steps = max_stable_latency_steps(loop, limit, loop_at=loop_at)
             row[f"{latency_axis}{suffix}"] = np.nan if steps is None else steps * loop.step_s
         rows.append(row)
     return points, pd.DataFrame(rows)
+
+
+def estimate_rule(group: pd.DataFrame, latency_axis: str):
+    """How a predictive controller's latency estimate follows the latency across ``group``.
+
+    None when it does not (no predictor, or one fixed estimate: the boundary search then
+    varies the latency alone); else ``latency_s -> estimate_s``, the affine rule
+    ``a·latency + b`` that every row of the group obeys (an exact estimate: a = 1, b = 0; a
+    50 % overestimate: a = 1.5). A group whose estimates follow no such rule raises.
+    """
+    estimates = np.array([latency_estimate(s["components"]["controller"]) for s in group["scenario"]])
+    latencies = pd.to_numeric(group[latency_axis]).to_numpy(float)
+    if np.all(estimates == estimates[0]) or len(set(latencies)) < 2:
+        return None
+    slope, offset = np.polyfit(latencies, estimates, 1)
+    if np.max(np.abs(slope * latencies + offset - estimates)) > 1e-9:
+        raise ValueError(f"the latency estimates {estimates.tolist()} follow no affine rule of {latency_axis}")
+    return lambda latency_s: max(0.0, float(slope * latency_s + offset))
