@@ -17,7 +17,7 @@
 name: sts_sensing_human
 description: >-
   Nominal sit-to-stand with per-signal sensing delays (legs 40 ms by proprioception, trunk/hip
-  55 ms by the vestibular system), QP with its state predictor compensating 40 ms.
+  55 ms by the vestibular system), QP with its state predictor compensating 55 ms.
 step_s: 0.001
 duration_s: 4.0
 seed: 0
@@ -28,10 +28,12 @@ components:
     parameters: {mass_kg: $mass_kg, height_m: $height_m, seat_height_m: $seat_height_m, knee_angle_rad: $knee_angle_rad}
   controller:
     fmu: builtin:qp_controller
-    # one estimate for every channel: the proprioceptive delay (the predictor integrates from
-    # one instant; the trunk's channel is 15 ms older than it assumes)
+    # one estimate for every channel (the predictor integrates from one instant): the longer,
+    # vestibular delay; the legs' channel is then predicted 15 ms too far. Measured on this
+    # scenario: estimate 0 does not stand (invalid), 40 ms stands with a 1.56 N.m/kg hip
+    # extensor peak (out of range), 55 ms stands with every metric in range.
     options: {mass_kg: $mass_kg, height_m: $height_m, max_latency_compensation_s: 0.2}
-    parameters: {latency_compensation_s: 0.04}
+    parameters: {latency_compensation_s: 0.055}
     period_s: 0.001
   plate:
     fmu: builtin:forceplate
