@@ -14,9 +14,16 @@ SUMMARY = {"postprocess": "components.sts.report:summarize", "record.period_s": 
 PREDICTOR = {"components.controller.options.max_latency_compensation_s": 0.2}
 
 
-def summary(name: str = "sts_nominal", **overrides) -> dict:
-    scenario, base = load_scenario(SCENARIOS / f"{name}.yaml", {**SUMMARY, **overrides})
-    return run_scenario(scenario, base, name).summary
+@pytest.fixture
+def summary(tmp_path):
+    """``summary(name, **overrides)``: the post-processing summary of one run (written to tmp_path)."""
+    count = iter(range(100))
+
+    def run(name: str = "sts_nominal", **overrides) -> dict:
+        scenario, base = load_scenario(SCENARIOS / f"{name}.yaml", {**SUMMARY, **overrides})
+        return run_scenario(scenario, base, name, tmp_path / f"run{next(count)}").summary
+
+    return run
 
 
 def out_of_range(result: dict) -> list[str]:
@@ -24,7 +31,7 @@ def out_of_range(result: dict) -> list[str]:
 
 
 @pytest.mark.slow
-def test_compensation_stands_at_twice_the_plain_qps_largest_latency():
+def test_compensation_stands_at_twice_the_plain_qps_largest_latency(summary):
     """At 1 ms the plain QP stands with 30 ms (scenarios/sweep_latency_compensation.yaml), not 60."""
     latency = {"links.feedback.latency_s": 0.06}
     plain = summary(**latency)
@@ -37,7 +44,7 @@ def test_compensation_stands_at_twice_the_plain_qps_largest_latency():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("estimate_s", [0.02, 0.06])
-def test_a_half_wrong_estimate_still_beats_the_plain_qp(estimate_s):
+def test_a_half_wrong_estimate_still_beats_the_plain_qp(summary, estimate_s):
     """40 ms of latency at 1 ms: the plain QP does not stand; told 20 or 60 ms, the QP does."""
     latency = {"links.feedback.latency_s": 0.04}
     assert summary(**latency)["outcome"]["value"] != "stood"
@@ -47,7 +54,7 @@ def test_a_half_wrong_estimate_still_beats_the_plain_qp(estimate_s):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["sts_sensing_human", "sts_sensing_robot"])
-def test_the_sensing_scenarios_stand_with_compensation_and_not_all_without(name):
+def test_the_sensing_scenarios_stand_with_compensation_and_not_all_without(summary, name):
     compensated = summary(name)
     assert compensated["outcome"]["value"] == "stood"
     assert compensated["min_cop_margin_after_seat_off_m"]["value"] > 0.0
