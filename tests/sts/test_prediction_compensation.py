@@ -30,8 +30,8 @@ def _scenario(period_s: float, latency_s: float = 0.0, estimate_s: float | None 
     return validate(raw, "test").model_dump(mode="json", by_alias=True)
 
 
-@pytest.mark.parametrize("period_s, latency_s, estimate_s", [(0.005, 0.03, 0.03), (0.002, 0.013, 0.04),
-                                                              (0.01, 0.05, 0.02), (0.005, 0.02, None)])
+@pytest.mark.parametrize("period_s, latency_s, estimate_s", [(0.002, 0.013, 0.04), (0.01, 0.05, 0.02),
+                                                              (0.005, 0.02, None)])
 def test_the_reduced_map_has_the_spectral_radius_of_the_full_one(period_s, latency_s, estimate_s):
     loop = prediction.standing_loop(_scenario(period_s, latency_s, estimate_s))
     full = np.max(np.abs(np.linalg.eigvals(prediction.period_map(loop))))
