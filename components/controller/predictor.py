@@ -44,6 +44,8 @@ _WHOLE_PERIOD_SLACK = 1e-6
 #: relative determinant of J_s M⁻¹ J_sᵀ; the seat constraint is then left out.
 _SINGULAR_SEAT = 1e-12
 _JOINTS = ("ankle", "knee", "hip")
+#: A predicted angle or velocity beyond this counts as overflowed (rad, rad/s).
+FINITE_STATE = 1e6
 
 
 def predictor_parameter(max_latency_s: float) -> Parameter:
@@ -186,8 +188,12 @@ class StatePredictor:
         q_s, dq_s = ca.MX.sym("q", 3), ca.MX.sym("dq", 3)
         h_s, l_s = ca.MX.sym("history", 4 * self.length), ca.MX.sym("latency_s")
         measured = ca.Function("measured_state", [q_s, dq_s, h_s, l_s], [ca.vertcat(q_s, dq_s)])
+        # A state the model cannot carry over the horizon (a random or fallen one, whose
+        # prediction overflows) is not predicted: the law then sees the measurement.
+        forward = ca.vertcat(*self.predict(q_s, dq_s, h_s, l_s))
+        finite = ca.mmin(ca.if_else(ca.fabs(forward) < FINITE_STATE, 1, 0)) > 0.5
         predicted = ca.Function("predicted_state", [q_s, dq_s, h_s, l_s],
-                                [ca.vertcat(*self.predict(q_s, dq_s, h_s, l_s))])
+                                [ca.if_else(finite, forward, ca.vertcat(q_s, dq_s))])
         switch = ca.Function.if_else("latency_compensation", predicted, measured)
         out = switch(latency_s > 0, q, dq, history, latency_s)
         return out[0:3], out[3:6]

@@ -255,3 +255,27 @@ def test_bad_predictor_options_are_named():
         qp_controller_spec(max_latency_compensation_s=0.05, parameters={"latency_compensation_s": 0.06})
     with pytest.raises(ValueError, match="latency_compensation_s"):
         qp_controller_spec(parameters={"latency_compensation_s": 0.02})
+
+
+def test_outputs_stay_finite_for_hostile_states_and_histories(body, parameters):
+    """Random finite states (angles to ±4π, velocities to ±200 rad/s, a tenth scaled by 1e8),
+    random histories (torques to ±1e4 N.m) and the longest estimate: no output is ever NaN or
+    infinite (a prediction that overflows falls back to the measurement)."""
+    predictor = StatePredictor(body, 0.005, MAX_LATENCY_S)
+    step = make_step(body, "daqp", predictor=predictor)
+    p = np.append(parameters(), MAX_LATENCY_S)
+    rng = np.random.default_rng(17)
+    x0 = np.array([port.start for port in STATES + predictor.states])
+    x0[4] = 1.0  # started: the history is used as it is
+    fallbacks = 0
+    for i in range(200):
+        u = np.concatenate([rng.uniform(-4 * np.pi, 4 * np.pi, 3), rng.uniform(-200, 200, 3)])
+        if i % 10 == 0:
+            u *= 1e8
+        x = x0.copy()
+        x[len(STATES):] = rng.uniform(-1e4, 1e4, len(predictor.states))
+        x_next, y = step(x, u, p, 1.0)
+        assert np.all(np.isfinite(np.array(y))) and np.all(np.isfinite(np.array(x_next)))
+        q_hat, dq_hat = predictor.predict(u[:3], u[3:], x[len(STATES):], MAX_LATENCY_S)
+        fallbacks += not np.all(np.abs(np.concatenate([np.array(q_hat).ravel(), np.array(dq_hat).ravel()])) < 1e6)
+    assert fallbacks > 0, "some of these predictions should overflow and fall back"
