@@ -81,7 +81,7 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("momentum_amplitude", "", 0.045,
               "sigmoid amplitude of the desired rate of angular momentum at the CoM, in body weight x height", 0.0),
     Parameter("momentum_onset_s", "s", 0.2, "start of the sigmoid (time since the first sample)", 0.0),
-    Parameter("momentum_duration_s", "s", 0.4, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
+    Parameter("momentum_duration_s", "s", 0.6, "rise time of the sigmoid from ~0 to ~1", 0.0, True),
     Parameter("momentum_damping_per_s", "1/s", 4.0,
               "after seat-off (default law): desired rate of angular momentum = -gain x momentum", 0.0),
     Parameter("head_kp_per_s2", "", 12.0, "head height task stiffness", 0.0),
@@ -90,7 +90,7 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("head_singular_m_per_rad", "", 0.2,
               "robust inverse of the head task: it fades out when its Jacobian (m/rad) falls to this "
               "(near upright); ~0 gives the exact pseudo-inverse", 0.0),
-    Parameter("head_rise_duration_s", "s", 1.4,
+    Parameter("head_rise_duration_s", "s", 1.2,
               "default law: minimum-jerk head reference from seat-off to standing height", 0.0, True),
     Parameter("posture_kp_per_s2", "", 16.0, "joint posture task stiffness toward upright standing", 0.0),
     Parameter("posture_kd_per_s", "1/s", 8.0, "joint posture task damping", 0.0),
@@ -134,8 +134,15 @@ QP_PARAMETERS: tuple[Parameter, ...] = (
               "default law: the seat-release condition holds the CoM moved ahead by this fraction of the way "
               "to the extrapolated CoM (0: the CoM itself, static; 1: the extrapolated CoM, dynamic)", 0.0, False, 1.0),
     Parameter("timing_reference_height_m", "m", 1.93,
-              "momentum_onset_s, momentum_duration_s and head_rise_duration_s are for a subject of this height; "
+              "momentum_onset_s, momentum_duration_s, head_rise_duration_s and trunk_extension_s are for a subject "
+              "of this height; "
               "the law scales them by sqrt(model height / this)", 0.0, True),
+    Parameter("drive_gate_m", "m", 0.10,
+              "default law, seated: the momentum drive fades out as the extrapolated CoM goes from the seat's "
+              "release point to this far ahead of it (0: no gate)", 0.0),
+    Parameter("trunk_extension_s", "s", 1.0,
+              "default law: minimum-jerk reference of the HAT's absolute angle from its seat-off value, at rest, "
+              "to upright", 0.0, True),
     *actuator_parameters("torque bounds"),
 )
 

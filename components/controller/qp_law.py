@@ -78,6 +78,8 @@ ACCELERATION_RIDGE = 1e-13
 #: 1/z have no meaning for a CoM at or below the ground (a fallen body, a random state), and
 #: would be NaN or infinite there. Above it nothing changes.
 MIN_COM_HEIGHT_M = 0.05
+#: Relative damping of the 2 x 2 task inertia of the rise targets (CoM x, trunk angle).
+RISE_TASK_DAMPING = 1e-9
 
 
 #: Layout of the law's memory vector (carried by the step between samples).
@@ -193,7 +195,21 @@ class QpLaw:
         # going away). The projection is dropped at once; fading it did not help.
         fade, _, _ = minimum_jerk(time - self._t_off, 1.0, 0.0, _param(p, "seat_off_blend_s"))
         fade = ca.if_else(seated, 1.0, fade)
-        lam_dot_default = lam_dot_profile * fade + lam_dot_damped
+        # The seated drive is gated by the extrapolated CoM ξ (item 10 of the README): it
+        # pushes while ξ is behind the seat's release point and gives way to the damping over
+        # ``drive_gate_m`` ahead of it, so the lean builds only the momentum the subject needs
+        # to reach the feet from this chair and the trunk is braked while the chair still
+        # carries the body; the amplitude only bounds how fast.
+        params = b.params
+        com = b.points["com"]
+        com_pos = com.value(q)
+        com_height = ca.fmax(com_pos[1], MIN_COM_HEIGHT_M)
+        omega = ca.sqrt(params.gravity_m_s2 / com_height)
+        xi = com_pos[0] + (com.jacobian(q) @ dq)[0] / omega - momentum / (m * com_height * omega)
+        release_x = params.heel_x_m + _param(p, "cop_margin_m") + _param(p, "seat_release_com_offset_m")
+        gate_m = _param(p, "drive_gate_m")
+        gate = ca.if_else(gate_m > 0, ca.fmin(ca.fmax((release_x + gate_m - xi) / ca.fmax(gate_m, 1e-6), 0.0), 1.0), 1.0)
+        lam_dot_default = lam_dot_profile * fade * gate + lam_dot_damped
         lam_dot_ref = ca.if_else(paper, lam_dot_profile, lam_dot_default)
 
         head = b.points["head"]
@@ -202,8 +218,9 @@ class QpLaw:
         kp, kd = _param(p, "head_kp_per_s2"), _param(p, "head_kd_per_s")
         target = _param(p, "head_target_height_m")
         head_acc_paper = kp * (target - head_y) - kd * head_vy
-        ref_y, ref_v, ref_a = minimum_jerk(time - self._t_off, self._head_off, target, self._timed(p, "head_rise_duration_s"),
-                                            self._head_v_off)
+        # From the seat-off height at rest: carried on, the seat-off velocity (downward, the
+        # trunk still flexing) would make the reference dip and the trunk flex further.
+        ref_y, ref_v, ref_a = minimum_jerk(time - self._t_off, self._head_off, target, self._timed(p, "head_rise_duration_s"))
         head_acc_rise = ref_a + kp * (ref_y - head_y) + kd * (ref_v - head_vy)
         # While seated the seat constraint leaves one degree of freedom, owned by task 1.
         head_acc_seated = -kd * head_vy
@@ -221,7 +238,9 @@ class QpLaw:
         q_ref = ca.if_else(standing, q_ref, ca.DM.zeros(3))
         dq_ref = ca.if_else(standing, dq_ref, ca.DM.zeros(3))
         ddq_ref = ca.if_else(standing, ddq_ref, ca.DM.zeros(3))
-        posture = ddq_ref + _param(p, "posture_kp_per_s2") * (q_ref - q) + _param(p, "posture_kd_per_s") * (dq_ref - dq)
+        kp_post, kd_post = _param(p, "posture_kp_per_s2"), _param(p, "posture_kd_per_s")
+        posture = ddq_ref + kp_post * (q_ref - q) + kd_post * (dq_ref - dq)
+        posture = ca.if_else(standing, self._rise_posture(t, posture), posture)
         posture = ca.if_else(paper, ca.DM.zeros(3), posture)
 
         w_seated, w_standing = _param(p, "momentum_weight_seated"), _param(p, "momentum_weight_standing")
@@ -234,6 +253,37 @@ class QpLaw:
                     head_singular=_param(p, "head_singular_m_per_rad"),
                     lam_dot_ref=lam_dot_ref, head_target_y=ca.if_else(paper, target,
                     ca.if_else(seated, head_y, ref_y)))
+
+    def _rise_posture(self, t, joint_posture):
+        """Posture acceleration after seat-off: the CoM over the feet, the trunk upright.
+
+        Two targets in task space, each a minimum-jerk path with the posture gains around it:
+        the CoM's horizontal position, from its seat-off position and velocity to its
+        standing place over the feet (the model's upright CoM), and the HAT's absolute
+        angle, from its seat-off value at rest to upright over ``trunk_extension_s`` (the
+        trunk's flexion peaks at seat-off and is braked there, not carried on). The joint
+        posture is kept in their null space (the M-weighted inverse changes it least). The
+        seated phase can move only the trunk; these targets make the ankle, which is free
+        once the seat is released, carry the hips forward over the feet while the trunk
+        extends, instead of the trunk flexing further to bring the CoM forward.
+        """
+        b, q, dq, p = self.body, self._q, self._dq, self._p
+        m_inv = t["m_inv"]
+        com = b.points["com"]
+        since = self._time - self._t_off
+        kp, kd = _param(p, "posture_kp_per_s2"), _param(p, "posture_kd_per_s")
+        x_off = com.value(self._q_off)[0]
+        v_off = (com.jacobian(self._q_off) @ self._dq_off)[0]
+        x_goal = com.value(ca.DM.zeros(3))[0]
+        xr, vr, ar = minimum_jerk(since, x_off, x_goal, self._timed(p, "head_rise_duration_s"), v_off)
+        com_x, com_vx = com.value(q)[0], (com.jacobian(q) @ dq)[0]
+        a_x = ar + kp * (xr - com_x) + kd * (vr - com_vx) - com.drift(q, dq)[0]
+        trunk_r, trunk_v, trunk_a = minimum_jerk(since, ca.sum1(self._q_off), 0.0, self._timed(p, "trunk_extension_s"))
+        a_trunk = trunk_a + kp * (trunk_r - ca.sum1(q)) + kd * (trunk_v - ca.sum1(dq))
+        jc = ca.vertcat(com.jacobian(q)[0, :], ca.DM.ones(1, 3))
+        lam = jc @ m_inv @ jc.T
+        lam = lam + RISE_TASK_DAMPING * ca.trace(lam) * ca.DM.eye(2)
+        return joint_posture + m_inv @ jc.T @ ca.solve(lam, ca.vertcat(a_x, a_trunk) - jc @ joint_posture)
 
     @staticmethod
     def _hierarchy(t, k):

@@ -45,7 +45,8 @@ def nominal():
 @pytest.fixture(scope="module")
 def paper():
     # the paper variant with the drive it was characterised with (the default law's is stronger)
-    return run(**{"components.controller.parameters": {"variant": 1.0, "momentum_amplitude": 0.015}})
+    return run(**{"components.controller.parameters": {"variant": 1.0, "momentum_amplitude": 0.015,
+                                                       "momentum_duration_s": 0.4}})
 
 
 @pytest.fixture(scope="module")
