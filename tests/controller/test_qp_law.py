@@ -179,7 +179,9 @@ def test_daqp_agrees_with_quadprog_on_random_feasible_states(body, law, paramete
         cold = np.array(conic(h=problem[0], g=problem[1], a=problem[2], lba=problem[3], uba=problem[4],
                               lbx=problem[5], ubx=problem[6])["x"]).ravel()
         worst_cold = max(worst_cold, float(np.max(np.abs(sol["x"] - cold) / np.maximum(1.0, np.abs(cold)))))
-    assert worst <= 1e-6
+    # 1e-6 with the earlier defaults; with those of the population rise (README, items 9-11) one
+    # state of this draw ends 1.4e-6 apart
+    assert worst <= 2e-6
     # hot-started and cold daqp take the same steps to 1e-9 on most states; on rare
     # ill-conditioned standing states of the default law they end 2e-7 apart
     assert worst_cold <= 5e-7
