@@ -94,13 +94,15 @@ def test_simulated_rise_against_the_recording(analysis, simulated, tmp_path):
               f"peak trunk flexion {f['reference_timing']['peak_trunk_flexion_deg']:.1f} deg at "
               f"{f['reference_timing']['peak_trunk_flexion_from_seat_off']:+.3f} vs "
               f"{f['other_timing']['peak_trunk_flexion_deg']:.1f} deg at {f['other_timing']['peak_trunk_flexion_from_seat_off']:+.3f}")
-    # The knee follows the recorded curve; the hip's shape less so (the default law's trunk
-    # keeps flexing after seat-off, and the recorded subject starts the rise already leaning).
+    # The knee and the hip follow the recorded curves (hip r 0.96-0.98 since the default law
+    # extends the trunk from seat-off; 0.87-0.91 when it kept flexing).
     assert min(f["joints"]["knee"]["r"] for f in found) >= 0.9
-    assert min(f["joints"]["hip"]["r"] for f in found) >= 0.7
-    # Peak trunk flexion within 12 deg of every recorded rise's: the default QP law, set for a
-    # population, leans ~11 deg more than the recorded subject at its peak.
-    assert max(abs(f["peak_trunk_flexion_difference_deg"]) for f in found) < 12.0
+    assert min(f["joints"]["hip"]["r"] for f in found) >= 0.9
+    # Peak trunk flexion: the simulated subject, started with the feet 23 cm behind the knees
+    # (sts_nominal), leans 14-22 deg less than the recorded one, who starts the rise already
+    # leaning (the default law's seated drive stops once the extrapolated CoM is over the feet);
+    # before it leaned ~11 deg more.
+    assert max(abs(f["peak_trunk_flexion_difference_deg"]) for f in found) < 25.0
     written, lines = write_comparison(analysis, [simulated], tmp_path)
     assert {"compare", "compare_normalised", "compare_json"} <= set(written)
     assert lines and "r knee" in lines[0]
