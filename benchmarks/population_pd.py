@@ -18,8 +18,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "sts"))
-from pd_population import pd_runs, run_summary  # noqa: E402
+from components.sts.population import pd_runs, run_summary  # noqa: E402
+
+SWEEP = ROOT / "scenarios" / "sweep_population.yaml"
 
 AXES = ("height_m", "bmi", "seat_knee_fraction", "ankle_behind_knee_m")
 METRICS = ("rise_time_s", "seat_off_fraction", "peak_trunk_flexion_deg", "peak_knee_extensor_torque_nm_per_kg",
@@ -31,7 +32,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, required=True)
     parser.add_argument("--samples", type=int, default=40)
     args = parser.parse_args()
-    runs = pd_runs(min(args.samples, 100), args.seed)
+    runs = pd_runs(min(args.samples, 100), args.seed, SWEEP)
     outcomes = Counter()
     print("  ".join(AXES + ("outcome",) + METRICS + ("wall_s", "invalid_because")))
     for point, scenario, base_file in runs:

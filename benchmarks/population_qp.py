@@ -23,12 +23,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "sts"))
-from qp_population import RANGES, run_subject  # noqa: E402
+from components.sts.population import RANGES, plans, run_subject  # noqa: E402
 
 
 def run_one(args) -> dict:
-    return run_subject(*args)
+    *positional, sweep = args
+    return run_subject(*positional, sweep=sweep)
 
 
 def _fmt(value) -> str:
@@ -73,8 +73,6 @@ def main() -> None:
     count = min(args.count or args.samples, 100, args.samples - args.first)
     sweep = Path(args.sweep).resolve()
     if args.count is None:
-        from qp_population import plans
-
         count = min(count, len(plans(args.seed, args.samples, sweep)[3]) - args.first)
     jobs = [(args.seed, args.samples, i, overrides, args.fmu, options, sweep)
             for i in range(args.first, args.first + count)]

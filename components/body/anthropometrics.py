@@ -134,6 +134,11 @@ SEAT_CONTACT_OFFSET_FRACTION = 0.05
 ARMS_ON_TRUNK_FRACTION = round(_DE_LEVA_XIPHOID_FROM_HIP, 3)
 
 TABLES = ("de_leva", "winter")
+#: The subject a body or a controller model has when none is given: the paper's (92 kg, 1.93 m),
+#: scaled from de Leva's table. Body parameters and controller options default to it alike.
+DEFAULT_MASS_KG = 92.0
+DEFAULT_HEIGHT_M = 1.93
+DEFAULT_TABLE = "de_leva"
 
 
 def _de_leva_rows() -> dict[str, _Row]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from components.body.anthropometrics import DEFAULT_HEIGHT_M, DEFAULT_MASS_KG
 from components.body.contact import DEFAULT_CONTACT as _CONTACT
 
 INPUTS: tuple[tuple[str, str, str], ...] = (
@@ -88,8 +89,8 @@ class Parameter:
 
 
 PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("mass_kg", "Real", 92.0, "kg", "total body mass"),
-    Parameter("height_m", "Real", 1.93, "m", "standing height"),
+    Parameter("mass_kg", "Real", DEFAULT_MASS_KG, "kg", "total body mass"),
+    Parameter("height_m", "Real", DEFAULT_HEIGHT_M, "m", "standing height"),
     Parameter("gravity_m_s2", "Real", 9.81, "m/s2", "magnitude of gravity"),
     Parameter("start_seated", "Boolean", True, "", "start seated (else at the q_*_start angles)"),
     Parameter("seat_height_m", "Real", _CONTACT.seat_height_m, "m", "seat surface above the ground"),

@@ -59,6 +59,7 @@ import scipy.optimize
 from threadpoolctl import threadpool_limits
 
 from components.body.actuators import activation_inverse, generator_bounds
+from components.body.anthropometrics import DEFAULT_HEIGHT_M, DEFAULT_MASS_KG, DEFAULT_TABLE
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
     ACTIVATION_STATES, TORQUE_LIMIT_PER_KG, Parameter, actuator_parameters, check_defaults, parameter_checks,
@@ -631,7 +632,8 @@ def _parameter_vector(values: dict[str, float] | None = None) -> np.ndarray:
     return np.array([merged[p.name] for p in PD_PARAMETERS], float)
 
 
-def pd_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva", body=None,
+def pd_controller_spec(mass_kg: float = DEFAULT_MASS_KG, height_m: float = DEFAULT_HEIGHT_M, table: str = DEFAULT_TABLE,
+                       body=None,
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
                        position_tolerance_rad: float = 0.05, velocity_tolerance_rad_s: float = 3.0,
                        torque_budget_nm: float = 60.0, seat_height_m: float | None = None,

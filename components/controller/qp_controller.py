@@ -35,7 +35,7 @@ from pathlib import Path
 import casadi as ca
 
 from components.body.actuators import activation_inverse, generator_bounds
-from components.body.anthropometrics import BodyParameters
+from components.body.anthropometrics import DEFAULT_HEIGHT_M, DEFAULT_MASS_KG, DEFAULT_TABLE, BodyParameters
 from components.body.symbolic import SymbolicBody
 from components.controller.parameters import (
     ACTIVATION_STATES, PARAMETER_INDEX, QP_PARAMETERS, TORQUE_LIMIT_PER_KG, check_defaults, parameter_checks,
@@ -327,13 +327,13 @@ def _actuator_request(body: SymbolicBody, tau, q, dq, x, p, t, first):
     return request, estimate_next
 
 
-def controller_body(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
+def controller_body(mass_kg: float = DEFAULT_MASS_KG, height_m: float = DEFAULT_HEIGHT_M, table: str = DEFAULT_TABLE,
                     body: BodyParameters | None = None) -> SymbolicBody:
     """The controller's internal model, from the shared anthropometric parameters."""
     return SymbolicBody(body if body is not None else BodyParameters.from_subject(mass_kg, height_m, table))
 
 
-def qp_controller_spec(mass_kg: float = 75.0, height_m: float = 1.75, table: str = "de_leva",
+def qp_controller_spec(mass_kg: float = DEFAULT_MASS_KG, height_m: float = DEFAULT_HEIGHT_M, table: str = DEFAULT_TABLE,
                        body: BodyParameters | None = None, solver: str = "daqp",
                        sample_period_s: float = 1e-3, parameters: dict[str, float] | None = None,
                        model_name: str = "qp_controller", max_latency_compensation_s: float = 0.0) -> FmuSpec:

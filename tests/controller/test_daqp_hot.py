@@ -158,8 +158,9 @@ def test_a_solve_is_a_pure_function_of_its_inputs(closed_loop):
 
 
 @pytest.fixture(scope="module")
-def qp_fmu():
-    return build_qp_controller(default_fmu_dir())
+def qp_fmu(body):
+    """The FMU of the controller for the tests' model (``body``)."""
+    return build_qp_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m)
 
 
 def fmu_run(component, in_refs, out_refs, inputs, first_sample=0):

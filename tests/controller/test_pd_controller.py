@@ -21,8 +21,9 @@ SAMPLE_PERIOD_S = 1e-3
 
 
 @pytest.fixture(scope="module")
-def pd_fmu():
-    return build_pd_controller(default_fmu_dir())
+def pd_fmu(body):
+    """The FMU of the PD for the tests' model (``body``)."""
+    return build_pd_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +67,8 @@ def test_planned_path_is_twice_differentiable_across_seat_off(body, seated_q, pl
 
 def test_spec_defaults_are_the_plan_of_its_model(body):
     """The FMU's path defaults are the plan of its model from the body's own seated start."""
-    spec = pd_controller_spec(seat_height_m=0.40, trunk_angle_rad=0.0, ankle_behind_knee_m=0.12)
+    spec = pd_controller_spec(body.params.mass_kg, body.params.height_m, seat_height_m=0.40, trunk_angle_rad=0.0,
+                              ankle_behind_knee_m=0.12)
     start = planned_start(body.params, seat_height_m=0.40, trunk_angle_rad=0.0, ankle_behind_knee_m=0.12)
     plan = plan_rise(body, start)
     starts = {port.name: port.start for port in spec.parameters}
@@ -108,7 +110,7 @@ def test_pd_fmu_has_the_controller_ports_and_equals_casadi(pd_fmu, body, seated_
         assert names[port.name].causality == "output"
     component.setup(0.0, {})
     step = make_step(body, lqr_gain(body))
-    p = [port.start for port in pd_controller_spec().parameters]
+    p = [port.start for port in pd_controller_spec(body.params.mass_kg, body.params.height_m).parameters]
     in_refs = np.array([component.reference(port.name) for port in JOINT_STATE_INPUTS])
     out_refs = np.array([component.reference(port.name) for port in TORQUE_OUTPUTS])
     x = np.zeros(len(STATES))

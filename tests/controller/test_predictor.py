@@ -12,10 +12,10 @@ from components.controller.predictor import StatePredictor, history_length
 from components.controller.qp_controller import (
     DIAGNOSTIC_OUTPUTS, MEMORY_OFFSET, STATES, build_qp_controller, make_step, qp_controller_spec)
 from cosim.component import ComponentError
-from cosim.components import FmuComponent
+from cosim.fmu import FmuComponent
 from cosim.fmus import default_fmu_dir
 
-from controller_closed_loop import plant_step
+from components.controller.closed_loop import plant_step
 
 FEET_BACK_KNEE_RAD = 1.95
 MAX_LATENCY_S = 0.1
@@ -124,13 +124,14 @@ def test_the_prediction_follows_the_model_not_the_measurement(body):
 
 
 @pytest.fixture(scope="module")
-def plain_fmu():
-    return build_qp_controller(default_fmu_dir())
+def plain_fmu(body):
+    return build_qp_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m)
 
 
 @pytest.fixture(scope="module")
-def predictive_fmu():
-    return build_qp_controller(default_fmu_dir(), max_latency_compensation_s=MAX_LATENCY_S)
+def predictive_fmu(body):
+    return build_qp_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m,
+                               max_latency_compensation_s=MAX_LATENCY_S)
 
 
 def start(path, parameters=None, name="ctrl"):
@@ -186,7 +187,7 @@ def test_zero_compensation_is_the_plain_qp_bit_for_bit(body, plain_fmu, predicti
 
 def test_generated_c_equals_the_casadi_step_with_the_predictor(body, predictive_fmu, parameters):
     """40 ms late feedback, estimate 40 ms: the FMU and the CasADi step agree exactly."""
-    spec = qp_controller_spec(max_latency_compensation_s=MAX_LATENCY_S)
+    spec = qp_controller_spec(body.params.mass_kg, body.params.height_m, max_latency_compensation_s=MAX_LATENCY_S)
     p = np.array([port.start for port in spec.parameters])
     p[-1] = 0.04
     x0 = np.array([port.start for port in spec.states])

@@ -56,8 +56,9 @@ def test_the_casadi_step_is_finite_on_random_finite_states(step, parameters):
 
 
 @pytest.fixture(scope="module")
-def qp_fmu():
-    return build_qp_controller(default_fmu_dir())
+def qp_fmu(body):
+    """The FMU of the controller for the tests' model (``body``)."""
+    return build_qp_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m)
 
 
 def test_the_fmu_is_finite_on_random_finite_states(qp_fmu):

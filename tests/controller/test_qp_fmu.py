@@ -21,8 +21,9 @@ FEET_BACK_KNEE_RAD = 1.95
 
 
 @pytest.fixture(scope="module")
-def qp_fmu():
-    return build_qp_controller(default_fmu_dir())
+def qp_fmu(body):
+    """The FMU of the controller for the tests' model (``body``)."""
+    return build_qp_controller(default_fmu_dir(), mass_kg=body.params.mass_kg, height_m=body.params.height_m)
 
 
 def start(path, parameters=None, name="ctrl"):
@@ -45,7 +46,7 @@ def test_generated_c_equals_the_casadi_step_in_closed_loop(qp_fmu, body, step, s
     """1.5 s of closed loop with the FMU in charge; CasADi shadows it on the same inputs."""
     seated_q = seated_posture(body.params, seat_height_m=body.position("seat", seated_q)[1],
                               knee_angle_rad=FEET_BACK_KNEE_RAD)
-    spec = qp_controller_spec()
+    spec = qp_controller_spec(body.params.mass_kg, body.params.height_m)
     p = np.array([port.start for port in spec.parameters])
     outputs = [port.name for port in TORQUE_OUTPUTS + DIAGNOSTIC_OUTPUTS]
     inputs = [port.name for port in JOINT_STATE_INPUTS]

@@ -51,13 +51,15 @@ def test_a_sweep_key_on_a_value_moves_every_reference():
 
 
 def test_the_report_states_a_controller_model_that_is_not_the_body():
+    from components.body.anthropometrics import DEFAULT_HEIGHT_M, DEFAULT_MASS_KG
     from components.sts.report import _setup_rows, controller_model
 
     info = {"scenario": {"components": {
         "body": {"native": "body", "parameters": {"mass_kg": 110.0, "height_m": 1.75}},
         "controller": {"fmu": "builtin:qp_controller", "options": {}}}}, "links": {}}
-    assert controller_model(info) == (75.0, 1.75), "left out, the options are the builder's defaults"
+    # left out, the options are the builder's defaults: the body's default subject (one home)
+    assert controller_model(info) == (DEFAULT_MASS_KG, DEFAULT_HEIGHT_M)
     rows = dict(_setup_rows(info))
-    assert "75 kg" in rows["model mismatch"] and "110 kg" in rows["model mismatch"]
+    assert f"{DEFAULT_MASS_KG:g} kg" in rows["model mismatch"] and "110 kg" in rows["model mismatch"]
     info["scenario"]["components"]["controller"]["options"] = {"mass_kg": 110.0, "height_m": 1.75}
     assert "model mismatch" not in dict(_setup_rows(info))

@@ -11,14 +11,17 @@ cones held, joints inside the human ranges).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from components.controller.pd_controller import PLAN_BOUNDS
 from components.sts.metrics import HOLD_S
-from pd_population import pd_runs, run_summary
+from components.sts.population import pd_runs, run_summary
 
 #: LHS seed of the test subjects (never used for choosing the PD's settings).
 SEED = 31
+SWEEP = Path(__file__).resolve().parents[2] / "scenarios" / "sweep_population.yaml"
 
 
 def outcome(point, scenario, base_file) -> tuple[str, str | None]:
@@ -28,14 +31,14 @@ def outcome(point, scenario, base_file) -> tuple[str, str | None]:
 
 @pytest.mark.parametrize("index", range(2))
 def test_pd_stands_valid_on_unseen_subjects(index):
-    point, scenario, base_file = pd_runs(2, SEED)[index]
+    point, scenario, base_file = pd_runs(2, SEED, SWEEP)[index]
     result, why = outcome(point, scenario, base_file)
     assert result == "stood", (point, result, why)
 
 
 @pytest.mark.slow
 def test_pd_stands_valid_on_at_least_80_percent_of_unseen_subjects():
-    runs = pd_runs(20, SEED + 1)
+    runs = pd_runs(20, SEED + 1, SWEEP)
     results = [outcome(*run) for run in runs]
     failed = [(run[0], r) for run, r in zip(runs, results) if r[0] != "stood"]
     assert len(failed) <= 0.2 * len(runs), failed
@@ -45,7 +48,7 @@ def test_the_population_runs_last_long_enough_for_the_slowest_planned_rise():
     """A PD path at its slowest (onset, longest flexion and rise) is over, with the standing
     hold and a settling allowance, before the population scenario ends: a slow rise is never
     cut off as ``did_not_finish``."""
-    point, scenario, base_file = pd_runs(1, SEED)[0]
+    point, scenario, base_file = pd_runs(1, SEED, SWEEP)[0]
     options = scenario["components"]["controller"].get("parameters") or {}
     onset = options.get("onset_s", 0.2)
     slowest = onset + PLAN_BOUNDS["flexion_duration_s"][1] + PLAN_BOUNDS["rise_duration_s"][1]

@@ -9,15 +9,18 @@ valid and standing at the end; ``human_like``: every issue-14 range at once). Th
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from qp_population import run_subject
+from components.sts.population import run_subject
 
 SEED, SAMPLES = 101, 20
+SWEEP = Path(__file__).resolve().parents[2] / "scenarios" / "sweep_population.yaml"
 
 
 def _rows(indices):
-    return [run_subject(SEED, SAMPLES, i) for i in indices]
+    return [run_subject(SEED, SAMPLES, i, sweep=SWEEP) for i in indices]
 
 
 def test_unseen_subjects_stand_with_every_metric_in_the_human_range():
