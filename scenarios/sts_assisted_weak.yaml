@@ -10,16 +10,17 @@ description: >-
 step_s: 0.001
 duration_s: 4.0
 seed: 0
-values: {mass_kg: 92.0, height_m: 1.93, strength: 0.6}
+values: {mass_kg: 92.0, height_m: 1.93, seat_height_m: 0.45, strength: 0.6}
 components:
   body:
     native: body
     options: {foot_model: contact, actuator: generators}
-    parameters: {mass_kg: $mass_kg, height_m: $height_m, seat_height_m: 0.45, knee_angle_rad: 1.95, strength: $strength}
+    parameters: {mass_kg: $mass_kg, height_m: $height_m, seat_height_m: $seat_height_m, knee_angle_rad: 1.95,
+                 strength: $strength}
   controller:
     # the human's controller: its own body model and the seated start its path is planned from
     fmu: builtin:pd_controller
-    options: {mass_kg: $mass_kg, height_m: $height_m, knee_angle_rad: 1.95}
+    options: {mass_kg: $mass_kg, height_m: $height_m, seat_height_m: $seat_height_m, knee_angle_rad: 1.95}
     parameters: {actuator_model: 2, strength: $strength}
     period_s: 0.001
   plate:
