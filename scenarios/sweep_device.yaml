@@ -6,7 +6,7 @@
 # from which latency does the assistance hurt (more human torque, or a failure, than with the
 # device worn and commanding nothing, knee_fraction 0)?
 #   cosim sweep scenarios/sweep_device.yaml --out results/sweeps/device --workers 2
-#   cosim plot results/sweeps/device
+#   cosim plot results/sweeps/device      (maps: latency x assistance, nominal and weak side by side)
 name: device
 description: knee exoskeleton, assistance x device latency x device period x strength (PD human, contact feet, generators)
 base: sts_assisted.yaml
@@ -31,11 +31,12 @@ axes:
     key: [components.device_controller.period_s, components.device_controller.options.sample_period_s]
     values: [0.005, 0.02, 0.05]
     unit: s
-  strength:
-    # the subject's strength, stated once for the body's generators and the controller's bounds
+group:
+  subject:
+    # the subject's strength, stated once for the body's generators and the controller's
+    # bounds: maps side by side
     key: values.strength
-    values: [1.0, 0.6]
-    unit: ""
+    values: {nominal: 1.0, weak: 0.6}
 metrics:
   outcome: outcome
   motion: motion
