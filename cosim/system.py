@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .component import Component, ComponentError
-from .components import FmuComponent, available, builtin_fmu, native_class
+from .fmu import FmuComponent
+from .sources import available, builtin_fmu, native_class
 from .errors import CosimError, ScenarioError
 from .limits import MAX_BUFFER_BYTES, byte_size
 from .links import LinkTiming
@@ -323,54 +324,3 @@ def derived_order(names: list[str], links: list[ResolvedLink], through_latency: 
         order.append(pick)
         remaining.remove(pick)
     return order
-
-
-@dataclass(frozen=True)
-class LoopDelay:
-    """A feedback loop and its effective delay (seconds)."""
-
-    path: tuple[str, ...]
-    inherent_s: float
-    latency_s: float
-
-    @property
-    def total_s(self) -> float:
-        return self.inherent_s + self.latency_s
-
-
-def feedback_loops(system: System) -> list[LoopDelay]:
-    """Every simple cycle of the component graph with its effective loop delay.
-
-    Inherent delay: a component's outputs become visible one period after the step that
-    computed them started (Jacobi), so each component on the loop adds its period; under
-    Gauss–Seidel an edge from an earlier to a later component in the order adds nothing for
-    the earlier one. Latency: the links' rounded latencies.
-    """
-    scenario = system.scenario
-    edges: dict[tuple[str, str], float] = {}
-    for link in system.links:
-        latency = link.timing.delay_steps * scenario.step_s
-        key = (link.source, link.target)
-        edges[key] = min(edges.get(key, latency), latency)
-    names = list(system.components)
-    position = {n: i for i, n in enumerate(system.order())}
-    loops: list[LoopDelay] = []
-
-    def visit(start: str, node: str, path: list[str]) -> None:
-        for (a, b), latency in edges.items():
-            if a != node:
-                continue
-            if b == start:
-                cycle = path + [start]
-                inherent = latency_sum = 0.0
-                for u, v in zip(cycle, cycle[1:]):
-                    latency_sum += edges[(u, v)]
-                    gs_free = scenario.algorithm == "gauss-seidel" and position[u] < position[v] and edges[(u, v)] == 0
-                    inherent += 0.0 if gs_free else scenario.period_of(u)
-                loops.append(LoopDelay(tuple(cycle), inherent, latency_sum))
-            elif b not in path and names.index(b) > names.index(start):
-                visit(start, b, path + [b])
-
-    for start in names:
-        visit(start, start, [start])
-    return loops
