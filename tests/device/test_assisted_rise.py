@@ -30,7 +30,7 @@ def summary(name: str, out: Path, **overrides) -> dict:
     {"values.mass_kg": 70.0, "values.height_m": 1.70, "values.seat_height_m": 0.40},  # smaller, lower chair
     {"values.mass_kg": 105.0, "values.height_m": 1.85, "values.seat_height_m": 0.42},  # heavier
 ], ids=["nominal", "70kg-1.70m-40cm", "105kg-1.85m-42cm"])
-def test_moderate_assistance_cuts_the_human_knee_extensor_peak_by_a_third(subject, tmp_path):
+def test_moderate_assistance_cuts_the_human_knee_extensor_peak(subject, tmp_path):
     alone = summary("sts_assisted", tmp_path / "alone", **subject, **OFF)
     assisted = summary("sts_assisted", tmp_path / "assisted", **subject)
     print(subject, {k: (alone[k], assisted[k]) for k in (
@@ -38,7 +38,10 @@ def test_moderate_assistance_cuts_the_human_knee_extensor_peak_by_a_third(subjec
         "human_positive_work_j", "device_positive_work_j", "min_cop_margin_after_seat_off_m", "rise_time_s")})
     assert alone["outcome"] == "stood" and assisted["outcome"] == "stood"
     reduction = 1.0 - assisted["peak_knee_extensor_torque_nm_per_kg"] / alone["peak_knee_extensor_torque_nm_per_kg"]
-    assert reduction >= 0.30
+    # a third with the PD before its lever-law seated phase; with it the human's peak comes just
+    # before seat-off, while the seat still carries load and the device's support is small
+    # (components/device/README.md): about a fifth
+    assert reduction >= 0.15
     assert assisted["human_positive_work_j"] < alone["human_positive_work_j"]
     # the rest of the rise stays human: rise time and feet force in their ranges, the effort not
     # moved to the hip (the seat-off comes earlier, at about a fifth of the movement: see
