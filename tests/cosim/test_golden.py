@@ -71,6 +71,7 @@ def plan_facts(info: dict) -> dict:
 
 def run_case(scenario_dict: dict, base_dir: Path, source: str, duration_s: float | None, kernel: bool) -> dict:
     """Run one resolved scenario (without its post-processing) and fingerprint it."""
+    from cosim.errors import RunError
     from cosim.run import run_scenario
     from cosim.scenario import validate
 
@@ -78,7 +79,10 @@ def run_case(scenario_dict: dict, base_dir: Path, source: str, duration_s: float
     if duration_s is not None:
         data["duration_s"] = duration_s
     scenario = validate(data, source)
-    result = run_scenario(scenario, base_dir, source, kernel=kernel)
+    try:
+        result = run_scenario(scenario, base_dir, source, kernel=kernel)
+    except RunError as error:  # a run that fails must fail the same way, with the same reason
+        return {"error": str(error)}
     return {"columns": column_prints(result.frame), "plan": plan_facts(result.info)}
 
 
@@ -142,6 +146,9 @@ def _golden() -> dict:
 
 
 def _same(expected: dict, got: dict, exact: bool, case: str) -> None:
+    assert got.get("error") == expected.get("error"), f"{case}: the run's failure changed"
+    if "error" in expected:
+        return
     assert got["plan"] == expected["plan"], f"{case}: run.json's periods, links or loops changed"
     want, have = expected["columns"], got["columns"]
     assert have["names"] == want["names"], f"{case}: recorded columns changed"
