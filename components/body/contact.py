@@ -64,8 +64,12 @@ class ContactSettings:
         that never compresses the layer that far is unchanged by it.
     seat_stop_stiffness_n_m, foot_stop_stiffness_n_m : float
         Stiffness of the hard stops, N/m: a fall onto the chair or the feet is held within
-        the sphere radius (a limp collapse from standing onto the chair, ~300 J, compresses
-        the seat stop by ~1.5 cm), so sitting back hard is an outcome and not a contact failure.
+        the sphere radius, so sitting back hard is an outcome and not a contact failure. The
+        seat's is sized for the worst a controller can do with ideal actuators, not for a limp
+        fall alone: a PD at 80 ms of latency and a 20 ms period (joint speeds of 26 rad/s,
+        torques at their 4 N·m/kg bounds) throws the body back onto the chair through
+        3e6 N/m; 3e7 holds it (170 kN on the stop). Stiff enough is cheap here: the stop's
+        period stays some hundred internal steps long.
     stop_restitution : float
         Hunt–Crossley restitution of the stops, in (0, 1]: the compliant layer in front of
         them already dissipates; a stiff stop with much damping would need a far smaller
@@ -95,7 +99,7 @@ class ContactSettings:
     seat_sphere_radius_m: float = 0.05
     foot_sphere_radius_m: float = 0.03
     seat_stop_depth_m: float = 0.02
-    seat_stop_stiffness_n_m: float = 3.0e6
+    seat_stop_stiffness_n_m: float = 3.0e7
     foot_stop_depth_m: float = 0.01
     foot_stop_stiffness_n_m: float = 5.0e6
     stop_restitution: float = 0.9
