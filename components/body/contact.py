@@ -68,8 +68,8 @@ class ContactSettings:
         seat's is sized for the worst a controller can do with ideal actuators, not for a limp
         fall alone: a PD at 80 ms of latency and a 20 ms period (joint speeds of 26 rad/s,
         torques at their 4 N·m/kg bounds) throws the body back onto the chair through
-        3e6 N/m; 3e7 holds it (170 kN on the stop). Stiff enough is cheap here: the stop's
-        period stays some hundred internal steps long.
+        3e6 N/m; 1e7 holds it (158 kN on the stop). Not stiffer: at 3e7 N/m the explicit
+        integrator fails in another such run (the PD at 80 ms and 20 ms of the latency sweep).
     stop_restitution : float
         Hunt–Crossley restitution of the stops, in (0, 1]: the compliant layer in front of
         them already dissipates; a stiff stop with much damping would need a far smaller
@@ -99,7 +99,7 @@ class ContactSettings:
     seat_sphere_radius_m: float = 0.05
     foot_sphere_radius_m: float = 0.03
     seat_stop_depth_m: float = 0.02
-    seat_stop_stiffness_n_m: float = 3.0e7
+    seat_stop_stiffness_n_m: float = 1.0e7
     foot_stop_depth_m: float = 0.01
     foot_stop_stiffness_n_m: float = 5.0e6
     stop_restitution: float = 0.9
