@@ -351,6 +351,26 @@ def _discrete(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     return np.asarray(sampled.A), np.asarray(sampled.B)
 
 
+def _delay_layout(loop: StandingLoop):
+    """What both period maps are built from: ``(A_d, B_d, Φ, Γ, k, fraction, remembered, kept)``.
+
+    The delay is ``k`` whole periods back (one more for a fractional part, whose sample is
+    taken ``n − fraction`` base steps into that period: Φ, Γ over that part, else identity and
+    zero); ``remembered`` the commands a predictive controller keeps, ``kept = max(k, remembered)``.
+    """
+    n = loop.period_steps
+    whole, fraction = divmod(n + loop.latency_steps, n)  # delay in periods: whole + fraction/n
+    ad, bd = _discrete(loop.a, loop.b, loop.period_s)
+    if fraction:
+        phi, gamma = _discrete(loop.a, loop.b, (n - fraction) * loop.step_s)
+        k = whole + 1
+    else:
+        phi, gamma = np.eye(6), np.zeros((6, 3))
+        k = whole
+    remembered = 0 if loop.history_gain is None else loop.history_gain.shape[1] // 3
+    return ad, bd, phi, gamma, k, fraction, remembered, max(k, remembered)
+
+
 def period_map(loop: StandingLoop) -> np.ndarray:
     """The closed loop's linear map over one controller period.
 
@@ -360,19 +380,8 @@ def period_map(loop: StandingLoop) -> np.ndarray:
     (its torque computed one period before τ_m was sent with τ_{m−1}, …, τ_{m−n} in its
     history). Returns a square ndarray of size ``6 (k + 1) + 3 j``.
     """
-    n = loop.period_steps
-    whole, fraction = divmod(n + loop.latency_steps, n)  # delay in periods: whole + fraction/n
-    ad, bd = _discrete(loop.a, loop.b, loop.period_s)
-    if fraction:
-        # the sample is taken (n - fraction) base steps into the period `whole + 1` back
-        phi, gamma = _discrete(loop.a, loop.b, (n - fraction) * loop.step_s)
-        k = whole + 1
-    else:
-        phi, gamma = np.eye(6), np.zeros((6, 3))
-        k = whole
+    ad, bd, phi, gamma, k, fraction, remembered, kept = _delay_layout(loop)
     nx, nu = 6, 3
-    remembered = 0 if loop.history_gain is None else loop.history_gain.shape[1] // nu
-    kept = max(k, remembered)
     size = nx * (k + 1) + nu * kept
     xs = lambda i: slice(nx * i, nx * (i + 1))  # noqa: E731 - x_{m-i}
     us = lambda i: slice(nx * (k + 1) + nu * (i - 1), nx * (k + 1) + nu * i)  # noqa: E731 - tau_{m-i}, i >= 1
@@ -405,18 +414,8 @@ def reduced_period_map(loop: StandingLoop) -> np.ndarray:
     spectral radius (tested). Size ``6 + 3 j`` instead of ``6 (k + 1) + 3 j``: what makes a
     predictive controller's long history cheap to analyse.
     """
-    n = loop.period_steps
-    whole, fraction = divmod(n + loop.latency_steps, n)
-    ad, bd = _discrete(loop.a, loop.b, loop.period_s)
-    if fraction:
-        phi, gamma = _discrete(loop.a, loop.b, (n - fraction) * loop.step_s)
-        k = whole + 1
-    else:
-        phi, gamma = np.eye(6), np.zeros((6, 3))
-        k = whole
+    ad, bd, phi, gamma, k, fraction, remembered, kept = _delay_layout(loop)
     nx, nu = 6, 3
-    remembered = 0 if loop.history_gain is None else loop.history_gain.shape[1] // nu
-    kept = max(k, remembered)
     size = nx + nu * kept
     us = lambda i: slice(nx + nu * (i - 1), nx + nu * i)  # noqa: E731 - tau_{m-i}, i >= 1
     back = np.linalg.matrix_power(np.linalg.inv(ad), k)
