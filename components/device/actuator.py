@@ -36,8 +36,9 @@ from pathlib import Path
 
 import casadi as ca
 
+from components.controller.parameters import parameter_checks
 from components.device.parameters import (
-    ACTUATOR_INDEX, ACTUATOR_INPUTS, ACTUATOR_OUTPUTS, ACTUATOR_PARAMETERS, ACTUATOR_STATES, JOINTS, checks)
+    ACTUATOR_INDEX, ACTUATOR_INPUTS, ACTUATOR_OUTPUTS, ACTUATOR_PARAMETERS, ACTUATOR_STATES, JOINTS)
 from cosim.fmus.spec import FmuSpec
 
 #: RK4 steps per sample of the series-elastic drive.
@@ -134,7 +135,7 @@ def actuator_spec(sample_period_s: float = 1e-3) -> FmuSpec:
         sample_period_s=float(sample_period_s),
         # RK4 substeps and the lag's exponential are fixed to the build's period
         sample_period_fixed=True,
-        parameter_checks=checks(ACTUATOR_PARAMETERS),
+        parameter_checks=parameter_checks(ACTUATOR_PARAMETERS),
         description=(f"Knee-hip exoskeleton drives (both legs lumped): series-elastic or ideal torque source "
                      f"with torque, power and bandwidth limits, sampled at {sample_period_s:g} s "
                      f"(build option sample_period_s)."),

@@ -30,10 +30,11 @@ from pathlib import Path
 
 import casadi as ca
 
-from components.body.anthropometrics import BodyParameters
+from components.body.anthropometrics import DEFAULT_HEIGHT_M, DEFAULT_MASS_KG, DEFAULT_TABLE, BodyParameters
 from components.body.symbolic import SymbolicBody
+from components.controller.parameters import parameter_checks
 from components.device.parameters import (
-    CONTROLLER_INDEX, CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, CONTROLLER_PARAMETERS, EXTENSION_SIGN, JOINTS, checks)
+    CONTROLLER_INDEX, CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, CONTROLLER_PARAMETERS, EXTENSION_SIGN, JOINTS)
 from cosim.fmus.spec import FmuSpec
 
 _OPTIONS = ("mass_kg", "height_m", "table", "sample_period_s")
@@ -43,7 +44,8 @@ def _finite(x):
     return ca.logic_and(x == x, ca.fabs(x) < 1e300)
 
 
-def device_model(mass_kg: float = 92.0, height_m: float = 1.93, table: str = "de_leva") -> SymbolicBody:
+def device_model(mass_kg: float = DEFAULT_MASS_KG, height_m: float = DEFAULT_HEIGHT_M,
+                 table: str = DEFAULT_TABLE) -> SymbolicBody:
     """The device's model of its wearer."""
     return SymbolicBody(BodyParameters.from_subject(mass_kg, height_m, table))
 
@@ -83,7 +85,7 @@ def controller_step(model: SymbolicBody) -> ca.Function:
     return ca.Function("device_controller_step", [x, u, p, t], [x, y])
 
 
-def controller_spec(mass_kg: float = 92.0, height_m: float = 1.93, table: str = "de_leva",
+def controller_spec(mass_kg: float = DEFAULT_MASS_KG, height_m: float = DEFAULT_HEIGHT_M, table: str = DEFAULT_TABLE,
                     sample_period_s: float = 0.005) -> FmuSpec:
     """The FMU description for one wearer model and sample period (s)."""
     model = device_model(mass_kg, height_m, table)
@@ -94,7 +96,7 @@ def controller_spec(mass_kg: float = 92.0, height_m: float = 1.93, table: str = 
         outputs=CONTROLLER_OUTPUTS,
         parameters=tuple(rule.port() for rule in CONTROLLER_PARAMETERS),
         sample_period_s=float(sample_period_s),
-        parameter_checks=checks(CONTROLLER_PARAMETERS),
+        parameter_checks=parameter_checks(CONTROLLER_PARAMETERS),
         description=(f"Knee-hip exoskeleton controller: a fraction of the quasi-static extensor torques of its "
                      f"model of the wearer ({mass_kg:g} kg, {height_m:g} m, {table}) from joint encoders, a shank "
                      f"IMU and a seat load cell; sampled at {sample_period_s:g} s."),

@@ -11,10 +11,7 @@ sum over the two legs' actuators (a device of 60 N·m per leg is ``peak_torque_*
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import casadi as ca
-
+from components.controller.parameters import Parameter
 from cosim.fmus.spec import Port
 
 #: The joints the device acts on, in the order of every per-joint vector of this package.
@@ -23,43 +20,6 @@ JOINTS: tuple[str, ...] = ("knee", "hip")
 #: Extension direction of each joint's torque (docs/conventions.md: knee extensor τ < 0,
 #: hip extensor τ > 0).
 EXTENSION_SIGN: tuple[float, ...] = (-1.0, 1.0)
-
-
-@dataclass(frozen=True)
-class Rule:
-    """A parameter with its default, unit, meaning and the range it must lie in."""
-
-    name: str
-    default: float
-    unit: str
-    description: str
-    lower: float = float("-inf")
-    upper: float = float("inf")
-    lower_strict: bool = False
-
-    def port(self) -> Port:
-        return Port(self.name, self.unit, float(self.default), self.description)
-
-    def message(self) -> str:
-        parts = []
-        if self.lower > float("-inf"):
-            parts.append(f"{'>' if self.lower_strict else '>='} {self.lower:g}")
-        if self.upper < float("inf"):
-            parts.append(f"<= {self.upper:g}")
-        return f"{self.name} must be {' and '.join(parts)}"
-
-
-def checks(rules: tuple[Rule, ...]) -> tuple[tuple[str, ca.Function], ...]:
-    """The FMU's parameter checks: ``(message, p -> 1 if valid else 0)`` per bounded rule."""
-    p = ca.SX.sym("p", len(rules))
-    out = []
-    for i, rule in enumerate(rules):
-        if rule.lower == float("-inf") and rule.upper == float("inf"):
-            continue
-        ok = p[i] > rule.lower if rule.lower_strict else p[i] >= rule.lower
-        ok = ca.logic_and(ok, p[i] <= rule.upper)
-        out.append((rule.message(), ca.Function(f"check_{rule.name}", [p], [ca.if_else(ok, 1.0, 0.0)])))
-    return tuple(out)
 
 
 # ----------------------------------------------------------------------------- the actuator
@@ -73,20 +33,21 @@ ACTUATOR_KINDS = ("series_elastic", "ideal")
 #: Siqueira; "Series-elastic actuator with two degree-of-freedom PID control improves torque
 #: control in a powered knee exoskeleton", Sarkisian, Gabert & Lenzi, Wearable Technologies
 #: 2023). They are design choices of that order, not one device's datasheet.
-ACTUATOR_PARAMETERS: tuple[Rule, ...] = (
-    Rule("actuator", 0.0, "1", "0: series-elastic drive; 1: ideal torque source with a first-order lag", 0.0, 1.0),
-    Rule("peak_torque_knee", 120.0, "N.m", "knee drive torque limit (both legs)", 0.0, lower_strict=True),
-    Rule("peak_torque_hip", 120.0, "N.m", "hip drive torque limit (both legs)", 0.0, lower_strict=True),
-    Rule("peak_power_knee", 300.0, "W", "knee drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
-    Rule("peak_power_hip", 300.0, "W", "hip drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
-    Rule("spring_stiffness", 300.0, "N.m/rad", "series spring stiffness at the joint (both legs)", 0.0,
+ACTUATOR_PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("actuator", "1", 0.0, "0: series-elastic drive; 1: ideal torque source with a first-order lag", 0.0,
+              upper=1.0),
+    Parameter("peak_torque_knee", "N.m", 120.0, "knee drive torque limit (both legs)", 0.0, lower_strict=True),
+    Parameter("peak_torque_hip", "N.m", 120.0, "hip drive torque limit (both legs)", 0.0, lower_strict=True),
+    Parameter("peak_power_knee", "W", 300.0, "knee drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
+    Parameter("peak_power_hip", "W", 300.0, "hip drive mechanical power limit |u w| (both legs)", 0.0, lower_strict=True),
+    Parameter("spring_stiffness", "N.m/rad", 300.0, "series spring stiffness at the joint (both legs)", 0.0,
          lower_strict=True),
-    Rule("motor_inertia", 0.1, "kg.m2", "motor and gear inertia reflected to the joint (both legs)", 0.0,
+    Parameter("motor_inertia", "kg.m2", 0.1, "motor and gear inertia reflected to the joint (both legs)", 0.0,
          lower_strict=True),
-    Rule("motor_damping", 0.5, "N.m.s/rad", "viscous friction of motor and gear at the joint (both legs)", 0.0),
-    Rule("bandwidth_hz", 10.0, "Hz", "closed-loop torque bandwidth (natural frequency of the torque loop)", 0.0,
+    Parameter("motor_damping", "N.m.s/rad", 0.5, "viscous friction of motor and gear at the joint (both legs)", 0.0),
+    Parameter("bandwidth_hz", "Hz", 10.0, "closed-loop torque bandwidth (natural frequency of the torque loop)", 0.0,
          lower_strict=True, upper=100.0),
-    Rule("damping_ratio", 0.7, "1", "damping ratio of the closed torque loop", 0.0, lower_strict=True, upper=5.0),
+    Parameter("damping_ratio", "1", 0.7, "damping ratio of the closed torque loop", 0.0, lower_strict=True, upper=5.0),
 )
 ACTUATOR_INDEX = {rule.name: i for i, rule in enumerate(ACTUATOR_PARAMETERS)}
 
@@ -112,12 +73,14 @@ ACTUATOR_STATES: tuple[Port, ...] = (
 
 # ---------------------------------------------------------------------------- the controller
 
-CONTROLLER_PARAMETERS: tuple[Rule, ...] = (
-    Rule("knee_fraction", 0.4, "1", "share of the quasi-static knee extensor torque the device supplies", 0.0, 1.0),
-    Rule("hip_fraction", 0.0, "1", "share of the quasi-static hip extensor torque the device supplies", 0.0, 1.0),
-    Rule("max_command_knee", 120.0, "N.m", "largest knee command (both legs)", 0.0),
-    Rule("max_command_hip", 120.0, "N.m", "largest hip command (both legs)", 0.0),
-    Rule("wearer_weight_n", 0.0, "N",
+CONTROLLER_PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("knee_fraction", "1", 0.4, "share of the quasi-static knee extensor torque the device supplies", 0.0,
+              upper=1.0),
+    Parameter("hip_fraction", "1", 0.0, "share of the quasi-static hip extensor torque the device supplies", 0.0,
+              upper=1.0),
+    Parameter("max_command_knee", "N.m", 120.0, "largest knee command (both legs)", 0.0),
+    Parameter("max_command_hip", "N.m", 120.0, "largest hip command (both legs)", 0.0),
+    Parameter("wearer_weight_n", "N", 0.0,
          "weight the seat sensor is referred to; 0: the device model's mass times g", 0.0),
 )
 CONTROLLER_INDEX = {rule.name: i for i, rule in enumerate(CONTROLLER_PARAMETERS)}
